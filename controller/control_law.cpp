@@ -38,7 +38,8 @@ void ControlLawParams::validate() const {
   require(damping > 0.0, "ControlLawParams.damping must be > 0");
   require(integral_ratio >= 0.0 && integral_ratio < 2.0 * damping,
           "ControlLawParams.integral_ratio must be in [0, 2 damping) (Routh)");
-  require(integral_enable_angle_rad >= 0.0, "ControlLawParams.integral_enable_angle_rad must be >= 0");
+  require(integral_enable_angle_rad >= 0.0,
+          "ControlLawParams.integral_enable_angle_rad must be >= 0");
   require(integral_torque_limit >= 0.0, "ControlLawParams.integral_torque_limit must be >= 0");
   require((max_torque_b.array() > 0.0).all(), "ControlLawParams.max_torque_b must be > 0");
   require(max_rate > 0.0, "ControlLawParams.max_rate must be > 0");
@@ -112,7 +113,8 @@ ControlOutput QuaternionFeedbackControl::compute(const AttitudeReference& refere
     // Integral with anti-windup: integrate only near the target and only if the result is not
     // saturated (conditional integration), and clamp the integral torque per axis.
     Vec3 integral_candidate = integral_b_;
-    if (params_.integral_ratio > 0.0 && out.attitude_error_b.norm() < params_.integral_enable_angle_rad) {
+    if (params_.integral_ratio > 0.0 &&
+        out.attitude_error_b.norm() < params_.integral_enable_angle_rad) {
       integral_candidate += out.attitude_error_b * dt_s;
       Vec3 integral_torque = -k_i_ * integral_candidate;
       for (int i = 0; i < 3; ++i) {

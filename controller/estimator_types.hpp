@@ -15,10 +15,11 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 
 // One rate-integrating gyro sample (gyro_t): the increment covers (sim_utime - dt, sim_utime].
 struct GyroSample {
-  std::int64_t sim_utime = 0;     // [µs] end of the sample interval
-  double dt_s = 0.0;              // [s] sample interval
-  Vec3 delta_theta_b = Vec3::Zero();  // [rad] measured angle increment over the interval, body frame
-  Vec3 omega_b = Vec3::Zero();        // [rad/s] measured rate at the end of the interval, body frame
+  std::int64_t sim_utime = 0;  // [µs] end of the sample interval
+  double dt_s = 0.0;           // [s] sample interval
+  Vec3 delta_theta_b =
+      Vec3::Zero();             // [rad] measured angle increment over the interval, body frame
+  Vec3 omega_b = Vec3::Zero();  // [rad/s] measured rate at the end of the interval, body frame
   bool valid = true;
 };
 
@@ -36,13 +37,13 @@ enum class EstimatorState : std::int8_t { kUninitialised = 0, kConverging = 1, k
 
 // What every estimator publishes (attitude_estimate_t plus the full covariance).
 struct AttitudeEstimate {
-  std::int64_t sim_utime = 0;           // [µs] time the estimate refers to
-  Quaternion q_ib;                      // [-] estimated body->inertial attitude, q4 >= 0
-  Vec3 omega_b = Vec3::Zero();          // [rad/s] ω̂ = ω̃ - β̂, body frame
-  Vec3 gyro_bias_b = Vec3::Zero();      // [rad/s] β̂, body frame
-  Vec3 sigma_att_rad = Vec3::Zero();    // [rad] 1σ of the body-frame attitude error per axis
-  Vec3 sigma_bias = Vec3::Zero();       // [rad/s] 1σ of the bias error per axis
-  Mat6 covariance = Mat6::Zero();       // [rad², rad²/s, rad²/s²] P of [δθ_b; Δβ]
+  std::int64_t sim_utime = 0;         // [µs] time the estimate refers to
+  Quaternion q_ib;                    // [-] estimated body->inertial attitude, q4 >= 0
+  Vec3 omega_b = Vec3::Zero();        // [rad/s] ω̂ = ω̃ - β̂, body frame
+  Vec3 gyro_bias_b = Vec3::Zero();    // [rad/s] β̂, body frame
+  Vec3 sigma_att_rad = Vec3::Zero();  // [rad] 1σ of the body-frame attitude error per axis
+  Vec3 sigma_bias = Vec3::Zero();     // [rad/s] 1σ of the bias error per axis
+  Mat6 covariance = Mat6::Zero();     // [rad², rad²/s, rad²/s²] P of [δθ_b; Δβ]
   EstimatorState state = EstimatorState::kUninitialised;
 };
 

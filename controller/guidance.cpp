@@ -149,8 +149,8 @@ Quaternion nadirAttitude(const CircularOrbit& orbit, double t_s) {
   return Quaternion::fromRotationMatrix(r_ib);
 }
 
-Quaternion spinAttitude(const Quaternion& q0_ib, const Vec3& axis_i, double rate_rad_s,
-                        double t0_s, double t_s) {
+Quaternion spinAttitude(const Quaternion& q0_ib, const Vec3& axis_i, double rate_rad_s, double t0_s,
+                        double t_s) {
   return Quaternion::fromRotationVector(axis_i.normalized() * (rate_rad_s * (t_s - t0_s))) * q0_ib;
 }
 
@@ -192,9 +192,13 @@ void GuidanceParams::validate() const {
           "GuidanceParams.max_derivative_step_s must be >= 1e-3");
 }
 
-Guidance::Guidance(const GuidanceParams& params) : params_(params) { params_.validate(); }
+Guidance::Guidance(const GuidanceParams& params) : params_(params) {
+  params_.validate();
+}
 
-void Guidance::commandIdle() { mode_ = GuidanceMode::kIdle; }
+void Guidance::commandIdle() {
+  mode_ = GuidanceMode::kIdle;
+}
 
 void Guidance::commandDetumble(double t_s) {
   mode_ = GuidanceMode::kDetumble;
@@ -227,16 +231,17 @@ void Guidance::commandSlew(double t_s, const Quaternion& q_target_ib,
   // (the gyroscopic part ω × Jω is what torque_fraction leaves room for).
   slew_accel_limit_ =
       params_.torque_fraction * u_max / slew_axis_b_.dot(params_.inertia_b * slew_axis_b_);
-  profile_ = RestToRestProfile(angle, params_.max_slew_rate, slew_accel_limit_,
-                               params_.ramp_fraction);
+  profile_ =
+      RestToRestProfile(angle, params_.max_slew_rate, slew_accel_limit_, params_.ramp_fraction);
 }
 
 void Guidance::commandTrackSpin(double t_s, const Vec3& axis_i, double rate_rad_s,
                                 const Quaternion& q_start_ib) {
   const Quaternion q0 = q_start_ib.normalized();
   const Vec3 axis = axis_i.normalized();
-  commandTrack([q0, axis, rate_rad_s, t_s](double t) { return spinAttitude(q0, axis, rate_rad_s, t_s, t); },
-               std::abs(rate_rad_s));
+  commandTrack(
+      [q0, axis, rate_rad_s, t_s](double t) { return spinAttitude(q0, axis, rate_rad_s, t_s, t); },
+      std::abs(rate_rad_s));
 }
 
 void Guidance::commandTrackNadir(const CircularOrbit& orbit) {

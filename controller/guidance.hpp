@@ -14,29 +14,36 @@
 
 namespace attsim {
 
-enum class GuidanceMode : std::int8_t { kIdle = 0, kDetumble = 1, kHold = 2, kSlew = 3, kTrack = 4 };
+enum class GuidanceMode : std::int8_t {
+  kIdle = 0,
+  kDetumble = 1,
+  kHold = 2,
+  kSlew = 3,
+  kTrack = 4
+};
 
 // attitude_reference_t content.
 struct AttitudeReference {
   GuidanceMode mode = GuidanceMode::kIdle;
-  bool attitude_controlled = false;  // false in idle and detumble: only the rate (zero) is a reference
-  bool complete = false;             // slew finished, or detumble dwell satisfied
-  Quaternion q_ib;                   // [-] reference attitude, reference frame -> inertial
-  Vec3 omega_b = Vec3::Zero();       // [rad/s] reference rate in the reference frame
-  Vec3 alpha_b = Vec3::Zero();       // [rad/s²] reference acceleration in the reference frame
-  double att_error_rad = 0.0;        // [rad] angle between q_ref and the estimate
-  double rate_error_rad_s = 0.0;     // [rad/s] |ω̂ - ω_ref| with ω_ref rotated to the body frame
+  bool attitude_controlled =
+      false;                      // false in idle and detumble: only the rate (zero) is a reference
+  bool complete = false;          // slew finished, or detumble dwell satisfied
+  Quaternion q_ib;                // [-] reference attitude, reference frame -> inertial
+  Vec3 omega_b = Vec3::Zero();    // [rad/s] reference rate in the reference frame
+  Vec3 alpha_b = Vec3::Zero();    // [rad/s²] reference acceleration in the reference frame
+  double att_error_rad = 0.0;     // [rad] angle between q_ref and the estimate
+  double rate_error_rad_s = 0.0;  // [rad/s] |ω̂ - ω_ref| with ω_ref rotated to the body frame
 };
 
-// Rest-to-rest angle profile: bang-coast-bang whose acceleration steps are replaced by raised-cosine
-// ramps, each a fraction f of its acceleration phase. Cost over the bang-coast-bang minimum time:
-// with a coast, at most (ω_max/α) f/(1-f); without, a factor 1/√(1-f) on 2√(θ/α).
+// Rest-to-rest angle profile: bang-coast-bang whose acceleration steps are replaced by
+// raised-cosine ramps, each a fraction f of its acceleration phase. Cost over the bang-coast-bang
+// minimum time: with a coast, at most (ω_max/α) f/(1-f); without, a factor 1/√(1-f) on 2√(θ/α).
 class RestToRestProfile {
  public:
   struct Sample {
-    double angle_rad = 0.0;    // [rad]
-    double rate_rad_s = 0.0;   // [rad/s]
-    double accel_rad_s2 = 0.0; // [rad/s²]
+    double angle_rad = 0.0;     // [rad]
+    double rate_rad_s = 0.0;    // [rad/s]
+    double accel_rad_s2 = 0.0;  // [rad/s²]
   };
   RestToRestProfile() = default;
   // angle >= 0, max_rate > 0, max_accel > 0, ramp_fraction in [0, 0.5].
@@ -62,17 +69,17 @@ class RestToRestProfile {
 // Circular orbit for nadir pointing. Position r_i(t) = R3(Ω) R1(i) r [cos u, sin u, 0],
 // u = phase + n t with t the simulation time (the orbit's phase is given at t = 0).
 struct CircularOrbit {
-  double altitude_m = 500e3;             // [m] above earth_radius_m
-  double inclination_rad = 1.7;          // [rad]
-  double raan_rad = 0.0;                 // [rad] right ascension of the ascending node
-  double phase_rad = 0.0;                // [rad] argument of latitude at t = 0
-  double mu_m3_s2 = 3.986004418e14;      // [m³/s²] Earth's gravitational parameter (WGS-84)
-  double earth_radius_m = 6378137.0;     // [m] WGS-84 equatorial radius
+  double altitude_m = 500e3;          // [m] above earth_radius_m
+  double inclination_rad = 1.7;       // [rad]
+  double raan_rad = 0.0;              // [rad] right ascension of the ascending node
+  double phase_rad = 0.0;             // [rad] argument of latitude at t = 0
+  double mu_m3_s2 = 3.986004418e14;   // [m³/s²] Earth's gravitational parameter (WGS-84)
+  double earth_radius_m = 6378137.0;  // [m] WGS-84 equatorial radius
   void validate() const;
   double radius_m() const { return earth_radius_m + altitude_m; }
-  double meanMotion() const;             // [rad/s] n = √(μ/r³)
-  Vec3 position_i(double t_s) const;     // [m]
-  Vec3 orbitNormal_i() const;            // [-] unit r × v
+  double meanMotion() const;          // [rad/s] n = √(μ/r³)
+  Vec3 position_i(double t_s) const;  // [m]
+  Vec3 orbitNormal_i() const;         // [-] unit r × v
 };
 
 // Nadir pointing on a circular orbit: body z to nadir (-r̂), body y to the negative orbit normal,
@@ -81,8 +88,8 @@ Quaternion nadirAttitude(const CircularOrbit& orbit, double t_s);
 
 // Constant-rate spin about an inertial axis: q(t) = exp(axis_i rate (t - t0)) ⊗ q0 (left factor:
 // an inertial-frame rotation).
-Quaternion spinAttitude(const Quaternion& q0_ib, const Vec3& axis_i, double rate_rad_s,
-                        double t0_s, double t_s);
+Quaternion spinAttitude(const Quaternion& q0_ib, const Vec3& axis_i, double rate_rad_s, double t0_s,
+                        double t_s);
 
 // Reference rate and acceleration of any attitude function from 5-point central differences of
 // q(t) (signs aligned to q(t)), inverted through ω = 2 vec(q* ⊗ q̇), α = 2 vec(q* ⊗ q̈)
@@ -97,15 +104,15 @@ ReferenceState referenceFromAttitudeFunction(const AttitudeFunction& q_of_t, dou
                                              double step_s);
 
 struct GuidanceParams {
-  Mat3 inertia_b = Mat3::Identity();     // [kg m²] spacecraft inertia, body frame
-  double max_slew_rate = 0.0175;         // [rad/s] slew rate limit (1 °/s)
-  double max_torque = 0.1;               // [N m] torque along any axis if no capability is given
-  double torque_fraction = 0.8;          // [-] share of that torque the slew profile may use
-  double ramp_fraction = 0.1;            // [-] RestToRestProfile ramp fraction, in [0, 0.5]
-  double detumble_rate_threshold = 1e-3; // [rad/s] |ω̂| below which the body counts as detumbled
-  double detumble_dwell_s = 10.0;        // [s] ... continuously for this long
-  bool hold_after_detumble = true;       // [-] switch to hold at the current attitude when done
-  double max_derivative_step_s = 1.0;    // [s] largest finite-difference step for track references
+  Mat3 inertia_b = Mat3::Identity();      // [kg m²] spacecraft inertia, body frame
+  double max_slew_rate = 0.0175;          // [rad/s] slew rate limit (1 °/s)
+  double max_torque = 0.1;                // [N m] torque along any axis if no capability is given
+  double torque_fraction = 0.8;           // [-] share of that torque the slew profile may use
+  double ramp_fraction = 0.1;             // [-] RestToRestProfile ramp fraction, in [0, 0.5]
+  double detumble_rate_threshold = 1e-3;  // [rad/s] |ω̂| below which the body counts as detumbled
+  double detumble_dwell_s = 10.0;         // [s] ... continuously for this long
+  bool hold_after_detumble = true;        // [-] switch to hold at the current attitude when done
+  double max_derivative_step_s = 1.0;     // [s] largest finite-difference step for track references
   void validate() const;
 };
 

@@ -14,9 +14,13 @@ namespace {
 constexpr double kSeriesAngle = 1e-3;
 constexpr double kMicro = 1e-6;  // [s/µs]
 
-std::int64_t toMicroseconds(double seconds) { return std::llround(seconds * 1e6); }
+std::int64_t toMicroseconds(double seconds) {
+  return std::llround(seconds * 1e6);
+}
 
-void symmetrise(Mat6& p) { p = 0.5 * (p + p.transpose()).eval(); }
+void symmetrise(Mat6& p) {
+  p = 0.5 * (p + p.transpose()).eval();
+}
 
 void requirePositive(double value, const char* name) {
   if (!(value > 0.0) || !std::isfinite(value)) {
@@ -31,7 +35,8 @@ void MekfParams::validate() const {
     throw std::invalid_argument("MekfParams.gyro_rrw must be >= 0 and finite");
   }
   requirePositive(initial_bias_sigma, "initial_bias_sigma");
-  if (!initial_bias_b.allFinite()) throw std::invalid_argument("MekfParams.initial_bias_b not finite");
+  if (!initial_bias_b.allFinite())
+    throw std::invalid_argument("MekfParams.initial_bias_b not finite");
   if (!q_bs.allFinite() || std::abs(q_bs.norm() - 1.0) > 1e-6) {
     throw std::invalid_argument("MekfParams.q_bs must be a unit quaternion");
   }
@@ -44,7 +49,9 @@ void MekfParams::validate() const {
   requirePositive(tracking_bias_fraction, "tracking_bias_fraction");
 }
 
-Mekf::Mekf(const MekfParams& params) : params_(params) { params_.validate(); }
+Mekf::Mekf(const MekfParams& params) : params_(params) {
+  params_.validate();
+}
 
 Mat6 Mekf::transitionMatrix(const Vec3& delta_theta_hat_b, double dt_s) {
   const double theta = delta_theta_hat_b.norm();  // w Δt
@@ -201,8 +208,9 @@ MeasurementOutcome Mekf::initialiseAt(const StarTrackerMeasurement& m, Measureme
   base_.omega_measured_b = omega_measured_b;
   has_time_ = true;
   history_ = std::move(replayed);
-  last_sensor_sigma_b_ =
-      measurementNoiseBody(params_.q_bs, m.sigma_cross_rad, m.sigma_roll_rad).diagonal().cwiseSqrt();
+  last_sensor_sigma_b_ = measurementNoiseBody(params_.q_bs, m.sigma_cross_rad, m.sigma_roll_rad)
+                             .diagonal()
+                             .cwiseSqrt();
   accepted_in_window_.clear();
   reinitialise_requested_ = false;
   counters_.initialisations += 1;
@@ -222,10 +230,11 @@ MeasurementOutcome Mekf::rollBackAndUpdate(const StarTrackerMeasurement& m) {
   for (const auto& a : accepted_in_window_) {
     if (a.exposure_sim_utime > state.sim_utime) events.push_back(a);
   }
-  const auto new_position = std::upper_bound(
-      events.begin(), events.end(), m, [](const StarTrackerMeasurement& x, const StarTrackerMeasurement& y) {
-        return x.exposure_sim_utime < y.exposure_sim_utime;
-      });
+  const auto new_position =
+      std::upper_bound(events.begin(), events.end(), m,
+                       [](const StarTrackerMeasurement& x, const StarTrackerMeasurement& y) {
+                         return x.exposure_sim_utime < y.exposure_sim_utime;
+                       });
   const std::size_t new_index = static_cast<std::size_t>(new_position - events.begin());
   events.insert(new_position, m);
 
@@ -257,11 +266,11 @@ MeasurementOutcome Mekf::rollBackAndUpdate(const StarTrackerMeasurement& m) {
     history_[j - 1].after = anchor;
   }
   for (std::size_t k = j; k < history_.size(); ++k) history_[k] = replayed[k - j];
-  const auto insert_at = std::upper_bound(
-      accepted_in_window_.begin(), accepted_in_window_.end(), m,
-      [](const StarTrackerMeasurement& x, const StarTrackerMeasurement& y) {
-        return x.exposure_sim_utime < y.exposure_sim_utime;
-      });
+  const auto insert_at =
+      std::upper_bound(accepted_in_window_.begin(), accepted_in_window_.end(), m,
+                       [](const StarTrackerMeasurement& x, const StarTrackerMeasurement& y) {
+                         return x.exposure_sim_utime < y.exposure_sim_utime;
+                       });
   accepted_in_window_.insert(insert_at, m);
   return MeasurementOutcome::kAccepted;
 }
@@ -276,11 +285,11 @@ MeasurementOutcome Mekf::update(const StarTrackerMeasurement& measurement) {
     m.exposure_sim_utime = std::max(m.exposure_sim_utime, current().sim_utime);
   }
   if (has_time_ && m.exposure_sim_utime > current().sim_utime) {
-    const auto at = std::upper_bound(
-        pending_.begin(), pending_.end(), m,
-        [](const StarTrackerMeasurement& x, const StarTrackerMeasurement& y) {
-          return x.exposure_sim_utime < y.exposure_sim_utime;
-        });
+    const auto at =
+        std::upper_bound(pending_.begin(), pending_.end(), m,
+                         [](const StarTrackerMeasurement& x, const StarTrackerMeasurement& y) {
+                           return x.exposure_sim_utime < y.exposure_sim_utime;
+                         });
     pending_.insert(at, m);
     return MeasurementOutcome::kPending;
   }
@@ -307,7 +316,9 @@ MeasurementOutcome Mekf::update(const StarTrackerMeasurement& measurement) {
   return outcome;
 }
 
-void Mekf::requestReinitialisation() { reinitialise_requested_ = true; }
+void Mekf::requestReinitialisation() {
+  reinitialise_requested_ = true;
+}
 
 void Mekf::trimHistory() {
   const std::int64_t window_us = toMicroseconds(params_.history_s);
@@ -363,7 +374,8 @@ AttitudeEstimate Mekf::estimate() const {
   out.sigma_att_rad = s.covariance.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt();
   out.sigma_bias = s.covariance.diagonal().tail<3>().cwiseMax(0.0).cwiseSqrt();
   const bool attitude_ok =
-      (out.sigma_att_rad.array() < params_.tracking_sigma_factor * last_sensor_sigma_b_.array()).all();
+      (out.sigma_att_rad.array() < params_.tracking_sigma_factor * last_sensor_sigma_b_.array())
+          .all();
   const bool bias_ok =
       (out.sigma_bias.array() < params_.tracking_bias_fraction * params_.initial_bias_sigma).all();
   out.state = (attitude_ok && bias_ok) ? EstimatorState::kTracking : EstimatorState::kConverging;

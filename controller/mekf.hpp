@@ -1,18 +1,18 @@
 // Multiplicative extended Kalman filter for attitude and gyro bias (Markley 2003, "Attitude error
 // representations for Kalman filtering", JGCD 26(2); Crassidis & Junkins, Optimal Estimation of
-// Dynamic Systems, ch. 7), written in this project's convention: Hamilton product, q_ib maps body to
-// inertial, and the attitude error is a BODY-frame rotation on the right, q = q̂ ⊗ δq(δθ_b)
-// (the textbooks write δq ⊗ q̂ because their product order is reversed).
+// Dynamic Systems, ch. 7), written in this project's convention: Hamilton product, q_ib maps body
+// to inertial, and the attitude error is a BODY-frame rotation on the right, q = q̂ ⊗ δq(δθ_b) (the
+// textbooks write δq ⊗ q̂ because their product order is reversed).
 //
 // Error state x = [δθ_b; Δβ] (6), Δβ = β - β̂. With the gyro model ω̃ = ω + β + η_v, β̇ = η_u and
 // ω̂ = ω̃ - β̂, the error obeys δθ̇ = -ω̂ × δθ - Δβ - η_v, Δβ̇ = η_u, so over one gyro sample with
 // Δθ̂ = Δθ̃ - β̂ Δt the exact transition is Φ11 = exp(-[Δθ̂×]) = R(Δθ̂)ᵀ, Φ12 = -J_r(Δθ̂) Δt
-// (J_r the right Jacobian of SO(3)), Φ22 = I — the REFERENCES.md formula, checked against a numerical
-// Jacobian of the propagation in tests/controller/mekf_test.cpp.
+// (J_r the right Jacobian of SO(3)), Φ22 = I — the REFERENCES.md formula, checked against a
+// numerical Jacobian of the propagation in tests/controller/mekf_test.cpp.
 //
 // Star-tracker measurements are applied at their exposure time: the filter keeps a short history of
-// gyro samples and the state after each, rolls back to the exposure instant, updates, and re-runs the
-// later samples (re-applying measurements already accepted in that window).
+// gyro samples and the state after each, rolls back to the exposure instant, updates, and re-runs
+// the later samples (re-applying measurements already accepted in that window).
 #pragma once
 
 #include <cstdint>
@@ -24,17 +24,20 @@
 namespace attsim {
 
 struct MekfParams {
-  double gyro_arw = 3.16e-7;               // [rad/√s] σ_v, angle random walk of the gyro
-  double gyro_rrw = 3.16e-10;              // [rad/s^1.5] σ_u, rate random walk (bias drift)
-  double initial_bias_sigma = 4.8e-7;      // [rad/s] 1σ of the bias per axis at initialisation
-  Vec3 initial_bias_b = Vec3::Zero();      // [rad/s] bias estimate at initialisation, body frame
-  Quaternion q_bs;                         // [-] star-tracker sensor frame -> body frame
-  double history_s = 2.0;                  // [s] oldest exposure age that can still be applied
+  double gyro_arw = 3.16e-7;           // [rad/√s] σ_v, angle random walk of the gyro
+  double gyro_rrw = 3.16e-10;          // [rad/s^1.5] σ_u, rate random walk (bias drift)
+  double initial_bias_sigma = 4.8e-7;  // [rad/s] 1σ of the bias per axis at initialisation
+  Vec3 initial_bias_b = Vec3::Zero();  // [rad/s] bias estimate at initialisation, body frame
+  Quaternion q_bs;                     // [-] star-tracker sensor frame -> body frame
+  double history_s = 2.0;              // [s] oldest exposure age that can still be applied
   // [-] innovation gate on d² = zᵀS⁻¹z; 30.66 is the χ²(3) quantile with tail probability 1e-6.
   double gate_threshold = 30.66;
-  int max_consecutive_rejections = 5;      // [-] this many gated-out measurements in a row re-initialise
-  double tracking_sigma_factor = 3.0;      // [-] tracking needs σ_att < factor × star-tracker σ per axis
-  double tracking_bias_fraction = 0.5;     // [-] ... and σ_bias < fraction × initial_bias_sigma per axis
+  int max_consecutive_rejections =
+      5;  // [-] this many gated-out measurements in a row re-initialise
+  double tracking_sigma_factor =
+      3.0;  // [-] tracking needs σ_att < factor × star-tracker σ per axis
+  double tracking_bias_fraction =
+      0.5;  // [-] ... and σ_bias < fraction × initial_bias_sigma per axis
   // [-] true: roll back to the exposure time; false: apply at arrival as if exposed now (for the
   // latency study; it leaves an error of about ω × latency).
   bool apply_at_exposure_time = true;
@@ -46,9 +49,9 @@ struct MekfParams {
 };
 
 enum class MeasurementOutcome {
-  kAccepted,         // used in an update
-  kInitialised,      // first measurement (or first after a reset request): state initialised from it
-  kReinitialised,    // too many consecutive rejections: state re-initialised from this measurement
+  kAccepted,       // used in an update
+  kInitialised,    // first measurement (or first after a reset request): state initialised from it
+  kReinitialised,  // too many consecutive rejections: state re-initialised from this measurement
   kRejectedOutlier,  // failed the innovation gate
   kRejectedInvalid,  // valid flag false or non-positive σ or non-finite quaternion
   kRejectedTooOld,   // exposure older than the history
@@ -86,7 +89,8 @@ class Mekf {
 
   // Φ over one gyro sample with bias-corrected increment Δθ̂ = ω̂ Δt (see header comment).
   static Mat6 transitionMatrix(const Vec3& delta_theta_hat_b, double dt_s);
-  // Discrete process noise of [δθ; Δβ] over dt (Crassidis & Junkins eq 7.43 re-derived for our sign):
+  // Discrete process noise of [δθ; Δβ] over dt (Crassidis & Junkins eq 7.43 re-derived for our
+  // sign):
   // [(σ_v²Δt + σ_u²Δt³/3) I, -½σ_u²Δt² I; -½σ_u²Δt² I, σ_u²Δt I].
   static Mat6 processNoise(double dt_s, double sigma_v, double sigma_u);
   // Star-tracker noise in the body frame: R_b = R_bs diag(σc², σc², σr²) R_bsᵀ.

@@ -16,7 +16,8 @@ void require(bool ok, const std::string& what) {
 
 Eigen::Matrix<double, Eigen::Dynamic, 3> minimumNormInverse(const Eigen::MatrixXd& a) {
   // Complete orthogonal decomposition gives the Moore-Penrose inverse, A⁺ = Aᵀ(AAᵀ)⁻¹ at full rank
-  // and still the least-squares minimum-norm answer when excluded wheels leave fewer than three axes.
+  // and still the least-squares minimum-norm answer when excluded wheels leave fewer than three
+  // axes.
   return a.completeOrthogonalDecomposition().pseudoInverse();
 }
 }  // namespace
@@ -43,7 +44,8 @@ void WheelAllocationParams::validate() const {
   Eigen::MatrixXd a(3, wheels.size());
   for (std::size_t k = 0; k < wheels.size(); ++k) {
     const std::string at = "WheelAllocationParams.wheels[" + std::to_string(k) + "].";
-    require(wheels[k].axis_b.allFinite() && wheels[k].axis_b.norm() > 0.0, at + "axis_b must be nonzero");
+    require(wheels[k].axis_b.allFinite() && wheels[k].axis_b.norm() > 0.0,
+            at + "axis_b must be nonzero");
     require(wheels[k].inertia > 0.0, at + "inertia must be > 0");
     require(wheels[k].max_torque > 0.0, at + "max_torque must be > 0");
     require(wheels[k].max_speed > 0.0, at + "max_speed must be > 0");

@@ -3,8 +3,8 @@
 // reaction -a_k τ_k, so a desired body torque u needs -A τ = u, A = [a_1 … a_N]:
 //   τ = -A⁺ u,  A⁺ = Aᵀ (A Aᵀ)⁻¹  (the least Σ τ_k² among all exact solutions).
 // Limits: a wheel at its speed limit gets no torque that would speed it up further (the others
-// re-solve without it); if any |τ_k| then exceeds its torque limit the WHOLE vector is scaled, so the
-// body torque keeps its direction.
+// re-solve without it); if any |τ_k| then exceeds its torque limit the WHOLE vector is scaled, so
+// the body torque keeps its direction.
 #pragma once
 
 #include <Eigen/Core>
@@ -21,10 +21,12 @@ struct WheelSpec {
   double max_speed = 600.0;     // [rad/s] speed limit relative to the body
 };
 
-// Four wheels on a pyramid about body z: azimuths 45°, 135°, 225°, 315°, elevation from the xy plane
-// (default atan(1/√2) = 35.26°, which makes A Aᵀ = (4/3) I: the same capability about every axis).
-std::vector<WheelSpec> pyramidWheels(double elevation_rad = 0.6154797086703873, double inertia = 0.01,
-                                     double max_torque = 0.1, double max_speed = 600.0);
+// Four wheels on a pyramid about body z: azimuths 45°, 135°, 225°, 315°, elevation from the xy
+// plane (default atan(1/√2) = 35.26°, which makes A Aᵀ = (4/3) I: the same capability about every
+// axis).
+std::vector<WheelSpec> pyramidWheels(double elevation_rad = 0.6154797086703873,
+                                     double inertia = 0.01, double max_torque = 0.1,
+                                     double max_speed = 600.0);
 
 struct WheelAllocationParams {
   std::vector<WheelSpec> wheels = pyramidWheels();
@@ -33,11 +35,11 @@ struct WheelAllocationParams {
 };
 
 struct WheelAllocation {
-  Eigen::VectorXd wheel_torque;          // [N m] motor torque per wheel
-  Vec3 achieved_torque_b = Vec3::Zero(); // [N m] -A τ, the body torque these produce
-  double torque_scale = 1.0;             // [-] scale applied for the torque limits (1: none)
+  Eigen::VectorXd wheel_torque;           // [N m] motor torque per wheel
+  Vec3 achieved_torque_b = Vec3::Zero();  // [N m] -A τ, the body torque these produce
+  double torque_scale = 1.0;              // [-] scale applied for the torque limits (1: none)
   bool torque_limited = false;
-  std::vector<bool> speed_limited;       // wheel k was excluded at its speed limit
+  std::vector<bool> speed_limited;  // wheel k was excluded at its speed limit
 };
 
 struct MomentumReport {
@@ -61,7 +63,7 @@ class WheelAllocator {
   Vec3 wheelMomentum_b(const Eigen::VectorXd& wheel_speed) const;
 
   int wheelCount() const { return static_cast<int>(params_.wheels.size()); }
-  const Eigen::Matrix<double, 3, Eigen::Dynamic>& axisMatrix() const { return axes_b_; }  // A
+  const Eigen::Matrix<double, 3, Eigen::Dynamic>& axisMatrix() const { return axes_b_; }   // A
   const Eigen::Matrix<double, Eigen::Dynamic, 3>& pseudoInverse() const { return pinv_; }  // A⁺
 
  private:

@@ -1,3 +1,4 @@
-add_executable(controller_tests mekf_test.cpp)
+add_executable(controller_tests mekf_test.cpp guidance_test.cpp control_law_test.cpp
+  wheel_allocation_test.cpp)
 target_link_libraries(controller_tests PRIVATE attsim_controller_models GTest::gtest_main attsim_warnings)
 gtest_discover_tests(controller_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300)

@@ -63,7 +63,8 @@ TEST(Mekf, TransitionMatrixMatchesNumericalJacobianOfPropagation) {
     }
     EXPECT_LT((phi - numeric).cwiseAbs().maxCoeff(), kTolerance) << "rotation " << rotation;
     // Φ11 is R(Δθ̂)ᵀ.
-    const Mat3 r = Quaternion::fromRotationVector(delta_theta_meas - bias_hat * dt).toRotationMatrix();
+    const Mat3 r =
+        Quaternion::fromRotationVector(delta_theta_meas - bias_hat * dt).toRotationMatrix();
     EXPECT_LT((phi.topLeftCorner<3, 3>() - r.transpose()).cwiseAbs().maxCoeff(), 1e-14);
   }
 }
@@ -80,20 +81,20 @@ TEST(Mekf, MeasurementNoiseIsRotatedFromSensorToBody) {
 
 struct SimulationConfig {
   double duration_s = 600.0;
-  double gyro_dt_s = 0.01;              // 100 Hz
-  int tracker_every = 20;               // 5 Hz
+  double gyro_dt_s = 0.01;                   // 100 Hz
+  int tracker_every = 20;                    // 5 Hz
   double sigma_v = std::sqrt(10.0) * 1e-7;   // [rad/√s] REFERENCES.md spacecraft-grade gyro
   double sigma_u = std::sqrt(10.0) * 1e-10;  // [rad/s^1.5]
   double initial_bias_sigma = 4.8e-7;        // [rad/s] ~0.1 °/h
   double sigma_cross = 5.0 * kArcsec;
   double sigma_roll = 40.0 * kArcsec;
   Quaternion q_bs = Quaternion::fromAxisAngle(Vec3(1, 1, 0), 0.5);
-  double latency_s = 0.0;               // exposure -> arrival
-  double rate_mean = 0.01;              // [rad/s] about a fixed body axis
-  double rate_swing = 0.005;            // [rad/s] slow sinusoidal change of the rate
+  double latency_s = 0.0;     // exposure -> arrival
+  double rate_mean = 0.01;    // [rad/s] about a fixed body axis
+  double rate_swing = 0.005;  // [rad/s] slow sinusoidal change of the rate
   double rate_period_s = 300.0;
   bool apply_at_exposure_time = true;
-  int record_every = 100;               // record the errors once per second
+  int record_every = 100;  // record the errors once per second
 };
 
 struct Record {
@@ -132,11 +133,13 @@ SimulationResult simulate(const SimulationConfig& c, std::uint64_t seed) {
   Quaternion q_true = Quaternion::fromRotationVector(
       Vec3(truth_rng.normal(), truth_rng.normal(), truth_rng.normal()));
   const Vec3 axis_b = Vec3(truth_rng.normal(), truth_rng.normal(), truth_rng.normal()).normalized();
-  Vec3 bias(truth_rng.normal(0.0, c.initial_bias_sigma), truth_rng.normal(0.0, c.initial_bias_sigma),
+  Vec3 bias(truth_rng.normal(0.0, c.initial_bias_sigma),
+            truth_rng.normal(0.0, c.initial_bias_sigma),
             truth_rng.normal(0.0, c.initial_bias_sigma));
   const double dt = c.gyro_dt_s;
   const double w_period = 2.0 * kPi / c.rate_period_s;
-  const double sigma_gyro_rate = std::sqrt(c.sigma_v * c.sigma_v / dt + c.sigma_u * c.sigma_u * dt / 12.0);
+  const double sigma_gyro_rate =
+      std::sqrt(c.sigma_v * c.sigma_v / dt + c.sigma_u * c.sigma_u * dt / 12.0);
   const auto dt_us = static_cast<std::int64_t>(std::llround(dt * 1e6));
   const auto latency_us = static_cast<std::int64_t>(std::llround(c.latency_s * 1e6));
   std::deque<std::pair<std::int64_t, StarTrackerMeasurement>> in_flight;  // arrival time, message
@@ -148,12 +151,13 @@ SimulationResult simulate(const SimulationConfig& c, std::uint64_t seed) {
   for (long k = 0; k < steps; ++k) {
     const double t0 = k * dt, t1 = (k + 1) * dt;
     const Vec3 increment_true =
-        axis_b * (c.rate_mean * dt + c.rate_swing / w_period *
-                                         (std::cos(w_period * t0) - std::cos(w_period * t1)));
+        axis_b * (c.rate_mean * dt +
+                  c.rate_swing / w_period * (std::cos(w_period * t0) - std::cos(w_period * t1)));
     q_true = (q_true * Quaternion::fromRotationVector(increment_true)).normalized();
     const Vec3 bias_next = bias + c.sigma_u * std::sqrt(dt) *
                                       Vec3(gyro_rng.normal(), gyro_rng.normal(), gyro_rng.normal());
-    const Vec3 rate_noise = sigma_gyro_rate * Vec3(gyro_rng.normal(), gyro_rng.normal(), gyro_rng.normal());
+    const Vec3 rate_noise =
+        sigma_gyro_rate * Vec3(gyro_rng.normal(), gyro_rng.normal(), gyro_rng.normal());
     GyroSample g;
     g.sim_utime = (k + 1) * dt_us;
     g.dt_s = dt;
@@ -163,7 +167,8 @@ SimulationResult simulate(const SimulationConfig& c, std::uint64_t seed) {
     mekf.propagate(g);
 
     if ((k + 1) % c.tracker_every == 0) {
-      const Vec3 noise_s(tracker_rng.normal(0.0, c.sigma_cross), tracker_rng.normal(0.0, c.sigma_cross),
+      const Vec3 noise_s(tracker_rng.normal(0.0, c.sigma_cross),
+                         tracker_rng.normal(0.0, c.sigma_cross),
                          tracker_rng.normal(0.0, c.sigma_roll));
       StarTrackerMeasurement m;
       m.exposure_sim_utime = g.sim_utime;
@@ -202,7 +207,8 @@ SimulationResult simulate(const SimulationConfig& c, std::uint64_t seed) {
 double nees(const Record& r) {
   // Scale to unit diagonal first: P mixes rad² (~1e-10) and (rad/s)² (~1e-15) entries.
   const Vec6 d = r.covariance.diagonal().cwiseSqrt();
-  const Mat6 p_scaled = d.cwiseInverse().asDiagonal() * r.covariance * d.cwiseInverse().asDiagonal();
+  const Mat6 p_scaled =
+      d.cwiseInverse().asDiagonal() * r.covariance * d.cwiseInverse().asDiagonal();
   const Vec6 e_scaled = r.error.cwiseQuotient(d);
   return e_scaled.dot(p_scaled.ldlt().solve(e_scaled));
 }
@@ -256,14 +262,20 @@ TEST(Mekf, ConsistentOnSimulatedDataNeesWithinChiSquareBounds) {
     if (avg >= kNeesLow && avg <= kNeesHigh) ++epochs_inside;
   }
   const double mean_nees = total / static_cast<double>(nees_sum.size());
-  const double fraction_epochs = static_cast<double>(epochs_inside) / static_cast<double>(nees_sum.size());
-  const double fraction_3sigma = static_cast<double>(inside_3sigma) / static_cast<double>(samples_3sigma);
+  const double fraction_epochs =
+      static_cast<double>(epochs_inside) / static_cast<double>(nees_sum.size());
+  const double fraction_3sigma =
+      static_cast<double>(inside_3sigma) / static_cast<double>(samples_3sigma);
   const Vec3 steady_rms = (steady_sq / static_cast<double>(steady_count)).cwiseSqrt();
-  std::printf("MEKF NEES: mean over epochs of the 50-run average %.3f, epochs inside [5.08, 7.00] "
-              "%.1f %%, |δθ_i| <= 3σ %.3f %%\n", mean_nees, 100 * fraction_epochs, 100 * fraction_3sigma);
-  std::printf("MEKF steady-state RMS error [arcsec] %.3f %.3f %.3f vs single-measurement σ %.3f %.3f %.3f\n",
-              steady_rms[0] / kArcsec, steady_rms[1] / kArcsec, steady_rms[2] / kArcsec,
-              sensor_sigma_b[0] / kArcsec, sensor_sigma_b[1] / kArcsec, sensor_sigma_b[2] / kArcsec);
+  std::printf(
+      "MEKF NEES: mean over epochs of the 50-run average %.3f, epochs inside [5.08, 7.00] "
+      "%.1f %%, |δθ_i| <= 3σ %.3f %%\n",
+      mean_nees, 100 * fraction_epochs, 100 * fraction_3sigma);
+  std::printf(
+      "MEKF steady-state RMS error [arcsec] %.3f %.3f %.3f vs single-measurement σ %.3f %.3f "
+      "%.3f\n",
+      steady_rms[0] / kArcsec, steady_rms[1] / kArcsec, steady_rms[2] / kArcsec,
+      sensor_sigma_b[0] / kArcsec, sensor_sigma_b[1] / kArcsec, sensor_sigma_b[2] / kArcsec);
   // 50 runs × 3000 measurements at a gate tail probability of 1e-6: 0.15 expected false rejections
   // (Poisson: P(≥ 3) = 5e-4).
   EXPECT_LE(total_rejections, 2);
@@ -300,8 +312,10 @@ TEST(Mekf, LatentMeasurementsAppliedAtExposureTimeLeaveNoBias) {
   config.apply_at_exposure_time = false;
   const SimulationResult lagging = simulate(config, 7);
   const Vec3 mean_lag = meanSteadyError(lagging, config.duration_s);
-  std::printf("latency 0.2 s: mean error with rollback %.3g rad, applied at arrival %.3g rad "
-              "(ω × latency = %.3g rad)\n", mean_comp.norm(), mean_lag.norm(), lag_rad);
+  std::printf(
+      "latency 0.2 s: mean error with rollback %.3g rad, applied at arrival %.3g rad "
+      "(ω × latency = %.3g rad)\n",
+      mean_comp.norm(), mean_lag.norm(), lag_rad);
   EXPECT_LT(mean_comp.norm(), kCompensatedFractionOfLag * lag_rad);
   EXPECT_LT(mean_comp.norm(), compensated.sensor_sigma_b.minCoeff());
   // Applied at arrival the estimate lags by the rotation during the latency (within 10 %).
@@ -309,8 +323,9 @@ TEST(Mekf, LatentMeasurementsAppliedAtExposureTimeLeaveNoBias) {
 }
 
 TEST(Mekf, RollbackGivesTheSameEstimateAsZeroLatency) {
-  // The same data, delivered 0.2 s late and rolled back, must reproduce the zero-latency filter once
-  // everything has arrived: the re-run repeats the same operations, so only rounding may differ.
+  // The same data, delivered 0.2 s late and rolled back, must reproduce the zero-latency filter
+  // once everything has arrived: the re-run repeats the same operations, so only rounding may
+  // differ.
   constexpr double kAttitudeTolerance = 1e-12;  // [rad]
   constexpr double kRelativeCovarianceTolerance = 1e-9;
   SimulationConfig config;
@@ -318,7 +333,8 @@ TEST(Mekf, RollbackGivesTheSameEstimateAsZeroLatency) {
   const SimulationResult prompt = simulate(config, 11);
   config.latency_s = 0.2;
   const SimulationResult late = simulate(config, 11);
-  EXPECT_LT((prompt.final_record.error - late.final_record.error).head<3>().norm(), kAttitudeTolerance);
+  EXPECT_LT((prompt.final_record.error - late.final_record.error).head<3>().norm(),
+            kAttitudeTolerance);
   EXPECT_LT((prompt.final_record.covariance - late.final_record.covariance).norm(),
             kRelativeCovarianceTolerance * prompt.final_record.covariance.norm());
   EXPECT_EQ(prompt.counters.accepted, late.counters.accepted);
@@ -376,7 +392,8 @@ TEST_F(MekfGateTest, RejectsTenDegreeOutlierAndCountsIt) {
   constexpr double kUnaffected = 1e-9;  // [rad] a rejected measurement must not move the estimate
   run(100.0);
   const Quaternion before = mekf_->estimate().q_ib;
-  const Quaternion outlier = q_true_ * Quaternion::fromAxisAngle(Vec3(1, -1, 0.5), 10.0 * kPi / 180);
+  const Quaternion outlier =
+      q_true_ * Quaternion::fromAxisAngle(Vec3(1, -1, 0.5), 10.0 * kPi / 180);
   EXPECT_EQ(mekf_->update(measurement(now_us_, outlier)), MeasurementOutcome::kRejectedOutlier);
   EXPECT_EQ(mekf_->counters().rejected_outliers, 1);
   EXPECT_GT(mekf_->lastMahalanobisSquared(), 1e6);
@@ -402,7 +419,8 @@ TEST_F(MekfGateTest, ReinitialisesAfterTooManyConsecutiveRejections) {
 
 TEST_F(MekfGateTest, TooOldAndFutureMeasurementsAreHandled) {
   run(10.0);
-  EXPECT_EQ(mekf_->update(measurement(now_us_ - 3000000, q_true_)), MeasurementOutcome::kRejectedTooOld);
+  EXPECT_EQ(mekf_->update(measurement(now_us_ - 3000000, q_true_)),
+            MeasurementOutcome::kRejectedTooOld);
   const Quaternion q_future = q_true_ * Quaternion::fromRotationVector(omega_b_ * 0.05);
   EXPECT_EQ(mekf_->update(measurement(now_us_ + 50000, q_future)), MeasurementOutcome::kPending);
   const auto accepted = mekf_->counters().accepted;
