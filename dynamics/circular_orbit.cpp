@@ -1,0 +1,65 @@
+#include "dynamics/circular_orbit.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace attsim::dynamics {
+
+namespace {
+void requireFinite(double value, const char* field) {
+  if (!std::isfinite(value)) throw std::invalid_argument(std::string(field) + " must be finite");
+}
+}  // namespace
+
+void OrbitParams::validate() const {
+  requireFinite(altitude, "orbit.altitude");
+  requireFinite(inclination_rad, "orbit.inclination_rad");
+  requireFinite(raan_rad, "orbit.raan_rad");
+  requireFinite(phase_rad, "orbit.phase_rad");
+  requireFinite(mu, "orbit.mu");
+  requireFinite(central_radius, "orbit.central_radius");
+  if (!(mu > 0.0)) throw std::invalid_argument("orbit.mu must be > 0");
+  if (!(central_radius >= 0.0)) throw std::invalid_argument("orbit.central_radius must be >= 0");
+  if (!(central_radius + altitude > 0.0)) {
+    throw std::invalid_argument("orbit.altitude must give a radius > 0");
+  }
+}
+
+CircularOrbit::CircularOrbit(const OrbitParams& params) {
+  params.validate();
+  radius_ = params.central_radius + params.altitude;
+  mu_ = params.mu;
+  mean_motion_ = std::sqrt(mu_ / (radius_ * radius_ * radius_));
+  phase_rad_ = params.phase_rad;
+  const double c_raan = std::cos(params.raan_rad), s_raan = std::sin(params.raan_rad);
+  const double c_inc = std::cos(params.inclination_rad), s_inc = std::sin(params.inclination_rad);
+  // Columns 1 and 2 of R3(raan) R1(inclination) (Vallado COE2RV, argument of perigee 0).
+  node_i_ = Vec3(c_raan, s_raan, 0.0);
+  quadrant_i_ = Vec3(-s_raan * c_inc, c_raan * c_inc, s_inc);
+  normal_i_ = node_i_.cross(quadrant_i_);
+}
+
+double CircularOrbit::period() const {
+  return 2.0 * M_PI / mean_motion_;
+}
+
+Vec3 CircularOrbit::position_i(double t) const {
+  const double u = phase_rad_ + mean_motion_ * t;
+  return radius_ * (std::cos(u) * node_i_ + std::sin(u) * quadrant_i_);
+}
+
+Vec3 CircularOrbit::velocity_i(double t) const {
+  const double u = phase_rad_ + mean_motion_ * t;
+  return radius_ * mean_motion_ * (-std::sin(u) * node_i_ + std::cos(u) * quadrant_i_);
+}
+
+Vec3 gravityGradientTorque_b(double mu, const Vec3& r_i, const Quaternion& q_ib,
+                             const Mat3& inertia_b) {
+  const double r = r_i.norm();
+  // n_b = R_ib^T (-r_i / r): R_ib maps body to inertial, so its transpose maps inertial to body.
+  const Vec3 nadir_b = q_ib.toRotationMatrix().transpose() * (-r_i / r);
+  return (3.0 * mu / (r * r * r)) * nadir_b.cross(inertia_b * nadir_b);
+}
+
+}  // namespace attsim::dynamics

@@ -1,0 +1,64 @@
+// Circular Keplerian orbit: where the spacecraft is, for the gravity-gradient torque and for anyone
+// who needs the nadir direction (nadir tracking, Earth exclusion). No perturbations (J2, drag).
+//
+// The orbit plane is placed by the classical 3-1-3 sequence: r_i = R3(raan) R1(inclination) r_p,
+// with r_p = r [cos u, sin u, 0] in the perifocal frame and u = phase + n t the argument of
+// latitude (Vallado, "Fundamentals of Astrodynamics and Applications", COE2RV with argument of
+// perigee 0).
+#pragma once
+
+#include <cmath>
+
+#include "core/quaternion.hpp"
+
+namespace attsim::dynamics {
+
+// [m^3/s^2] Earth's gravitational parameter (WGS 84 / EGM96).
+inline constexpr double kEarthMu = 3.986004418e14;
+// [m] Earth's equatorial radius (WGS 84), the reference for altitude.
+inline constexpr double kEarthRadius = 6378137.0;
+
+struct OrbitParams {
+  double altitude = 500e3;  // [m] height above kEarthRadius
+  double inclination_rad =
+      97.4 * M_PI / 180.0;               // [rad] orbit normal to inertial z (DESIGN default)
+  double raan_rad = 0.0;                 // [rad] right ascension of the ascending node
+  double phase_rad = 0.0;                // [rad] argument of latitude at t = 0 (0: ascending node)
+  double mu = kEarthMu;                  // [m^3/s^2] gravitational parameter of the central body
+  double central_radius = kEarthRadius;  // [m] radius the altitude is measured from
+
+  // Throws std::invalid_argument naming the field ("orbit.altitude", ...).
+  void validate() const;
+};
+
+class CircularOrbit {
+ public:
+  explicit CircularOrbit(const OrbitParams& params);  // validates
+
+  double radius() const { return radius_; }           // [m]
+  double meanMotion() const { return mean_motion_; }  // [rad/s] n = sqrt(mu / r^3)
+  double period() const;                              // [s] 2 pi sqrt(r^3 / mu)
+  double mu() const { return mu_; }                   // [m^3/s^2]
+  Vec3 orbitNormal_i() const { return normal_i_; }    // [-] unit r × v, inertial frame
+
+  Vec3 position_i(double t) const;  // [m] at t [s] since scenario start
+  Vec3 velocity_i(double t) const;  // [m/s]
+
+ private:
+  double radius_;
+  double mean_motion_;
+  double mu_;
+  double phase_rad_;
+  Vec3 node_i_;      // unit vector to the ascending node (u = 0)
+  Vec3 quadrant_i_;  // unit vector at u = 90°, in the orbit plane
+  Vec3 normal_i_;
+};
+
+// Gravity-gradient torque on a rigid body, body frame [N m]:
+// τ_b = 3 μ / r³ (n_b × J_b n_b), n_b the unit vector from the centre of mass towards the central
+// body expressed in body axes (Wie, "Space Vehicle Dynamics and Control", gravity-gradient torque;
+// the sign of n_b does not matter). r_i is the position [m], q_ib the attitude, inertia_b [kg m^2].
+Vec3 gravityGradientTorque_b(double mu, const Vec3& r_i, const Quaternion& q_ib,
+                             const Mat3& inertia_b);
+
+}  // namespace attsim::dynamics

@@ -1,0 +1,519 @@
+#include "dynamics/rigid_body_model.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+#include "core/random.hpp"
+
+namespace attsim::dynamics {
+
+namespace {
+
+// A wheel axis written with a few decimals (e.g. a pyramid's 0.5774) is accepted and normalised;
+// anything further from unit length is a mistake worth reporting.
+constexpr double kAxisNormTolerance = 1e-3;
+// Inertia read from a file is symmetric only to its printed digits; beyond this it is a typo.
+constexpr double kInertiaSymmetryTolerance = 1e-9;
+// A step must be a whole number of µs so that time stays an exact integer.
+constexpr double kStepWholeUsTolerance = 1e-6;
+// Initial attitudes from a file carry ~7 digits; a norm further from 1 than this is an error.
+constexpr double kInitialQuatNormTolerance = 1e-3;
+// A checkpoint comes from a normalised state; a larger deviation means a corrupted blob.
+constexpr double kRestoredQuatNormTolerance = 1e-6;
+// The message carries num_wheels as int8.
+constexpr std::size_t kMaxWheels = 127;
+constexpr const char* kBlobMagic = "attsim.dynamics.State";
+constexpr const char* kBlobVersion = "v1";
+
+void requireFinite(double value, const std::string& field) {
+  if (!std::isfinite(value)) throw std::invalid_argument(field + " must be finite");
+}
+void requireFinite(const Vec3& value, const std::string& field) {
+  if (!value.allFinite()) throw std::invalid_argument(field + " must be finite");
+}
+
+bool finiteAndBounded(double value, double bound) {
+  return std::isfinite(value) && std::abs(value) <= bound;
+}
+
+// Smallest eigenvalue of a symmetric matrix (its positive-definiteness margin).
+Vec3 symmetricEigenvalues(const Mat3& m) {
+  return Eigen::SelfAdjointEigenSolver<Mat3>(m, Eigen::EigenvaluesOnly).eigenvalues();
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Parameters
+
+void ReactionWheelParams::validate(const std::string& prefix) const {
+  requireFinite(axis_b, prefix + ".axis_b");
+  if (std::abs(axis_b.norm() - 1.0) > kAxisNormTolerance) {
+    throw std::invalid_argument(prefix + ".axis_b must be a unit vector");
+  }
+  requireFinite(inertia, prefix + ".inertia");
+  if (!(inertia > 0.0)) throw std::invalid_argument(prefix + ".inertia must be > 0");
+  requireFinite(max_torque, prefix + ".max_torque");
+  if (!(max_torque >= 0.0)) throw std::invalid_argument(prefix + ".max_torque must be >= 0");
+  requireFinite(max_speed, prefix + ".max_speed");
+  if (!(max_speed > 0.0)) throw std::invalid_argument(prefix + ".max_speed must be > 0");
+  requireFinite(viscous_friction, prefix + ".viscous_friction");
+  if (!(viscous_friction >= 0.0)) {
+    throw std::invalid_argument(prefix + ".viscous_friction must be >= 0");
+  }
+}
+
+std::int64_t Params::stepUs() const {
+  return std::llround(step * 1e6);
+}
+
+void Params::validate() const {
+  requireFinite(step, "step");
+  if (!(step > 0.0)) throw std::invalid_argument("step must be > 0");
+  if (stepUs() < 1 ||
+      std::abs(step * 1e6 - static_cast<double>(stepUs())) > kStepWholeUsTolerance) {
+    throw std::invalid_argument("step must be a whole number of microseconds");
+  }
+
+  if (!inertia_b.allFinite()) throw std::invalid_argument("inertia_b must be finite");
+  const double scale = inertia_b.cwiseAbs().maxCoeff();
+  if ((inertia_b - inertia_b.transpose()).cwiseAbs().maxCoeff() >
+      kInertiaSymmetryTolerance * scale) {
+    throw std::invalid_argument("inertia_b must be symmetric");
+  }
+  const Vec3 principal = symmetricEigenvalues(inertia_b);  // ascending
+  if (!(principal[0] > 0.0)) throw std::invalid_argument("inertia_b must be positive definite");
+  // A real mass distribution has I_max <= I_min + I_mid (triangle inequality of principal moments).
+  if (principal[2] > (principal[0] + principal[1]) * (1.0 + kInertiaSymmetryTolerance)) {
+    throw std::invalid_argument("inertia_b violates the triangle inequality of principal moments");
+  }
+
+  if (wheels.size() > kMaxWheels) throw std::invalid_argument("wheels: at most 127 wheels");
+  Mat3 spin_excluded = inertia_b;
+  for (std::size_t k = 0; k < wheels.size(); ++k) {
+    const std::string prefix = "wheels[" + std::to_string(k) + "]";
+    wheels[k].validate(prefix);
+    const Vec3 a = wheels[k].axis_b.normalized();
+    spin_excluded -= wheels[k].inertia * a * a.transpose();
+  }
+  if (!(symmetricEigenvalues(spin_excluded)[0] > 0.0)) {
+    throw std::invalid_argument(
+        "wheels: rotor inertias exceed inertia_b (inertia_b includes the rotors, see the header)");
+  }
+
+  orbit.validate();
+  requireFinite(disturbances.constant_torque_b, "disturbances.constant_torque_b");
+  requireFinite(disturbances.torque_noise_sigma, "disturbances.torque_noise_sigma");
+  if (!(disturbances.torque_noise_sigma >= 0.0)) {
+    throw std::invalid_argument("disturbances.torque_noise_sigma must be >= 0");
+  }
+  requireFinite(max_command_magnitude, "max_command_magnitude");
+  if (!(max_command_magnitude > 0.0)) {
+    throw std::invalid_argument("max_command_magnitude must be > 0");
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// State blob: one "key value..." line per field, doubles as C99 hex floats (exact round trip).
+
+namespace {
+
+std::string hexDouble(double value) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%a", value);
+  return buffer;
+}
+
+void writeVec3(std::ostringstream& out, const char* key, const Vec3& v) {
+  out << key << ' ' << hexDouble(v.x()) << ' ' << hexDouble(v.y()) << ' ' << hexDouble(v.z())
+      << '\n';
+}
+
+void writeList(std::ostringstream& out, const char* key, const std::vector<double>& values) {
+  out << key << ' ' << values.size();
+  for (double v : values) out << ' ' << hexDouble(v);
+  out << '\n';
+}
+
+class BlobReader {
+ public:
+  explicit BlobReader(const std::string& blob) : in_(blob) {}
+
+  void expectKey(const char* key) {
+    const std::string token = next(key);
+    if (token != key) fail(std::string("expected '") + key + "', found '" + token + "'");
+  }
+  double readDouble(const char* key) {
+    const std::string token = next(key);
+    errno = 0;
+    char* end = nullptr;
+    const double value = std::strtod(token.c_str(), &end);
+    if (token.empty() || end != token.c_str() + token.size() || errno == ERANGE) {
+      fail(std::string("bad number '") + token + "' in " + key);
+    }
+    return value;
+  }
+  std::int64_t readInt(const char* key) {
+    const std::string token = next(key);
+    errno = 0;
+    char* end = nullptr;
+    const long long value = std::strtoll(token.c_str(), &end, 10);
+    if (token.empty() || end != token.c_str() + token.size() || errno == ERANGE) {
+      fail(std::string("bad integer '") + token + "' in " + key);
+    }
+    return value;
+  }
+  Vec3 readVec3(const char* key) {
+    expectKey(key);
+    Vec3 v;
+    for (int i = 0; i < 3; ++i) v[i] = readDouble(key);
+    return v;
+  }
+  std::vector<double> readList(const char* key) {
+    expectKey(key);
+    const std::int64_t count = readInt(key);
+    if (count < 0 || count > static_cast<std::int64_t>(kMaxWheels))
+      fail(std::string("bad count in ") + key);
+    std::vector<double> values(static_cast<std::size_t>(count));
+    for (double& v : values) v = readDouble(key);
+    return values;
+  }
+  void expectEnd() {
+    std::string extra;
+    if (in_ >> extra) fail("unexpected trailing '" + extra + "'");
+  }
+
+ private:
+  std::string next(const char* key) {
+    std::string token;
+    if (!(in_ >> token)) fail(std::string("truncated at ") + key);
+    return token;
+  }
+  [[noreturn]] static void fail(const std::string& why) {
+    throw std::invalid_argument("dynamics state blob: " + why);
+  }
+  std::istringstream in_;
+};
+
+}  // namespace
+
+std::string State::serialize() const {
+  std::ostringstream out;
+  out << kBlobMagic << ' ' << kBlobVersion << '\n';
+  out << "step_count " << step_count << '\n';
+  out << "q_ib";
+  for (int i = 0; i < 4; ++i) out << ' ' << hexDouble(q_ib.coeffs()[i]);
+  out << '\n';
+  writeVec3(out, "omega_b", omega_b);
+  writeList(out, "wheel_speed", wheel_speed);
+  writeVec3(out, "theta_b", theta_b);
+  writeVec3(out, "command_torque_b", command_torque_b);
+  writeList(out, "command_wheel_torque", command_wheel_torque);
+  writeVec3(out, "external_torque_b", external_torque_b);
+  return out.str();
+}
+
+State State::deserialize(const std::string& blob) {
+  BlobReader in(blob);
+  in.expectKey(kBlobMagic);
+  in.expectKey(kBlobVersion);
+  State s;
+  in.expectKey("step_count");
+  s.step_count = in.readInt("step_count");
+  in.expectKey("q_ib");
+  Vec4 q;
+  for (int i = 0; i < 4; ++i) q[i] = in.readDouble("q_ib");
+  s.q_ib = Quaternion(q);
+  s.omega_b = in.readVec3("omega_b");
+  s.wheel_speed = in.readList("wheel_speed");
+  s.theta_b = in.readVec3("theta_b");
+  s.command_torque_b = in.readVec3("command_torque_b");
+  s.command_wheel_torque = in.readList("command_wheel_torque");
+  s.external_torque_b = in.readVec3("external_torque_b");
+  in.expectEnd();
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Model
+
+RigidBodyModel::RigidBodyModel(Params params)
+    : params_((params.validate(), std::move(params))),
+      orbit_(params_.orbit),
+      step_us_(params_.stepUs()),
+      dt_(static_cast<double>(step_us_) * 1e-6) {
+  const std::size_t n = params_.wheels.size();
+  axes_b_.resize(3, static_cast<Eigen::Index>(n));
+  wheel_inertia_.resize(n);
+  friction_.resize(n);
+  Mat3 spin_excluded_b = params_.inertia_b;
+  for (std::size_t k = 0; k < n; ++k) {
+    ReactionWheelParams& wheel = params_.wheels[k];
+    wheel.axis_b.normalize();
+    axes_b_.col(static_cast<Eigen::Index>(k)) = wheel.axis_b;
+    wheel_inertia_[k] = wheel.inertia;
+    friction_[k] = wheel.viscous_friction;
+    spin_excluded_b -= wheel.inertia * wheel.axis_b * wheel.axis_b.transpose();
+  }
+  inertia_spin_excluded_inv_b_ = spin_excluded_b.inverse();
+  inv_inertia_axes_b_ = inertia_spin_excluded_inv_b_ * axes_b_;
+  speed_gain_.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec3& a = params_.wheels[k].axis_b;
+    speed_gain_[k] = 1.0 / wheel_inertia_[k] + a.dot(inertia_spin_excluded_inv_b_ * a);
+  }
+  noise_stream_seed_ = Random(params_.seed, "dynamics.torque_noise").nextU64();
+
+  for (Rates& r : stage_) r.wheel_accel.assign(n, 0.0);
+  stage_wheel_speed_.assign(n, 0.0);
+  held_.motor_torque.assign(n, 0.0);
+  state_.wheel_speed.assign(n, 0.0);
+  state_.command_wheel_torque.assign(n, 0.0);
+}
+
+double RigidBodyModel::time() const {
+  return static_cast<double>(timeUs()) * 1e-6;
+}
+
+void RigidBodyModel::setInitialConditions(const Quaternion& q_ib, const Vec3& omega_b,
+                                          const std::vector<double>& wheel_speed) {
+  if (!q_ib.allFinite() || std::abs(q_ib.norm() - 1.0) > kInitialQuatNormTolerance) {
+    throw std::invalid_argument("initial q_ib must be a finite unit quaternion");
+  }
+  requireFinite(omega_b, "initial omega_b");
+  if (!wheel_speed.empty() && wheel_speed.size() != numWheels()) {
+    throw std::invalid_argument("initial wheel_speed must have one entry per wheel");
+  }
+  for (double w : wheel_speed) requireFinite(w, "initial wheel_speed");
+  State s;
+  s.q_ib = q_ib.normalized();
+  s.omega_b = omega_b;
+  s.wheel_speed = wheel_speed.empty() ? std::vector<double>(numWheels(), 0.0) : wheel_speed;
+  s.command_wheel_torque.assign(numWheels(), 0.0);
+  state_ = std::move(s);
+}
+
+void RigidBodyModel::checkSizes(const State& state) const {
+  if (state.wheel_speed.size() != numWheels() || state.command_wheel_torque.size() != numWheels()) {
+    throw std::invalid_argument(
+        "state: wheel_speed / command_wheel_torque size != number of wheels");
+  }
+}
+
+void RigidBodyModel::setState(const State& state) {
+  checkSizes(state);
+  if (state.step_count < 0) throw std::invalid_argument("state.step_count must be >= 0");
+  if (!state.q_ib.allFinite() || std::abs(state.q_ib.norm() - 1.0) > kRestoredQuatNormTolerance) {
+    throw std::invalid_argument("state.q_ib must be a finite unit quaternion");
+  }
+  requireFinite(state.omega_b, "state.omega_b");
+  requireFinite(state.theta_b, "state.theta_b");
+  requireFinite(state.command_torque_b, "state.command_torque_b");
+  requireFinite(state.external_torque_b, "state.external_torque_b");
+  for (double w : state.wheel_speed) requireFinite(w, "state.wheel_speed");
+  for (double t : state.command_wheel_torque) requireFinite(t, "state.command_wheel_torque");
+  state_ = state;
+}
+
+bool RigidBodyModel::setCommand(const ActuatorCommand& command) {
+  const double bound = params_.max_command_magnitude;
+  for (int i = 0; i < 3; ++i) {
+    if (!finiteAndBounded(command.torque_b[i], bound)) return false;
+  }
+  if (command.wheel_torque.size() != numWheels()) return false;
+  for (double t : command.wheel_torque) {
+    if (!finiteAndBounded(t, bound)) return false;
+  }
+  state_.command_torque_b = command.torque_b;
+  state_.command_wheel_torque = command.wheel_torque;
+  return true;
+}
+
+bool RigidBodyModel::setExternalTorque(const Vec3& torque_b) {
+  for (int i = 0; i < 3; ++i) {
+    if (!finiteAndBounded(torque_b[i], params_.max_command_magnitude)) return false;
+  }
+  state_.external_torque_b = torque_b;
+  return true;
+}
+
+Vec3 RigidBodyModel::noiseTorque_b(std::int64_t step_count) const {
+  const double density = params_.disturbances.torque_noise_sigma;
+  if (density == 0.0) return Vec3::Zero();
+  // One generator per step, seeded from (stream, step): the noise is a pure function of the step
+  // index, so a restored checkpoint draws exactly what the original run drew, with no RNG state
+  // to save. White noise of density σ held over dt has standard deviation σ/√dt.
+  Random rng(noise_stream_seed_ + static_cast<std::uint64_t>(step_count));
+  const double sigma = density / std::sqrt(dt_);
+  const double x = rng.normal(), y = rng.normal(), z = rng.normal();
+  return sigma * Vec3(x, y, z);
+}
+
+void RigidBodyModel::computeHeldInputs(HeldInputs& held) const {
+  const std::size_t n = numWheels();
+  for (std::size_t k = 0; k < n; ++k) {
+    const double limit = params_.wheels[k].max_torque;
+    held.motor_torque[k] = std::clamp(state_.command_wheel_torque[k], -limit, limit);
+  }
+  held.torque_control_b = n == 0 ? state_.command_torque_b : Vec3::Zero();
+  held.torque_noise_b = noiseTorque_b(state_.step_count);
+  held.torque_external_b = held.torque_control_b + params_.disturbances.constant_torque_b +
+                           state_.external_torque_b + held.torque_noise_b;
+}
+
+void RigidBodyModel::applySpeedLimits(HeldInputs& held, Rates& rates) const {
+  // The drive's speed limiter: choose each motor torque (within ±max_torque) so that the speed
+  // predicted one step ahead, Ω_k + dt Ω̇_k, stays within ±max_speed. Ω̇ is linear in the motor
+  // torques, ∂Ω̇_j/∂τ_k = M_jk = δ_jk / Jw_k + a_j·J_s⁻¹a_k, so the rates evaluated with the clipped
+  // commands are corrected exactly for every change. The limiter may brake a wheel that the
+  // body's own acceleration (other wheels, external torque) would carry past its limit.
+  const std::size_t n = numWheels();
+  for (std::size_t k = 0; k < n; ++k) {
+    const ReactionWheelParams& wheel = params_.wheels[k];
+    const double speed = state_.wheel_speed[k];
+    const double gain = speed_gain_[k];  // M_kk
+    const double free_accel = rates.wheel_accel[k] - gain * held.motor_torque[k];
+    const double highest = ((wheel.max_speed - speed) / dt_ - free_accel) / gain;
+    const double lowest = ((-wheel.max_speed - speed) / dt_ - free_accel) / gain;
+    const double torque = std::clamp(std::clamp(held.motor_torque[k], lowest, highest),
+                                     -wheel.max_torque, wheel.max_torque);
+    const double change = torque - held.motor_torque[k];
+    if (change == 0.0) continue;
+    held.motor_torque[k] = torque;
+    const auto inv_inertia_axis = inv_inertia_axes_b_.col(static_cast<Eigen::Index>(k));
+    rates.omega_dot -= inv_inertia_axis * change;
+    for (std::size_t j = 0; j < n; ++j) {
+      rates.wheel_accel[j] +=
+          axes_b_.col(static_cast<Eigen::Index>(j)).dot(inv_inertia_axis) * change;
+    }
+    rates.wheel_accel[k] += change / wheel_inertia_[k];
+  }
+}
+
+void RigidBodyModel::evaluate(double t, const Vec4& q, const Vec3& omega_b,
+                              const double* wheel_speed, const HeldInputs& held, Rates& rates,
+                              Vec3* torque_gravity_b) const {
+  const std::size_t n = numWheels();
+  const Mat3& inertia_b = params_.inertia_b;
+  Vec3 h_b = inertia_b * omega_b;      // eq (1)
+  Vec3 rotor_torque_b = Vec3::Zero();  // Σ a_k u_k
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto a = axes_b_.col(static_cast<Eigen::Index>(k));
+    h_b += a * (wheel_inertia_[k] * wheel_speed[k]);
+    rotor_torque_b += a * (held.motor_torque[k] - friction_[k] * wheel_speed[k]);
+  }
+  Vec3 torque_b = held.torque_external_b;
+  if (params_.disturbances.gravity_gradient) {
+    const Vec3 gg_b =
+        gravityGradientTorque_b(orbit_.mu(), orbit_.position_i(t), Quaternion(q), inertia_b);
+    torque_b += gg_b;
+    if (torque_gravity_b != nullptr) *torque_gravity_b = gg_b;
+  } else if (torque_gravity_b != nullptr) {
+    *torque_gravity_b = Vec3::Zero();
+  }
+  // J_s ω̇ = τ_ext − ω × h − Σ a_k u_k
+  rates.omega_dot = inertia_spin_excluded_inv_b_ * (torque_b - omega_b.cross(h_b) - rotor_torque_b);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto a = axes_b_.col(static_cast<Eigen::Index>(k));
+    const double u = held.motor_torque[k] - friction_[k] * wheel_speed[k];
+    rates.wheel_accel[k] = u / wheel_inertia_[k] - a.dot(rates.omega_dot);
+  }
+  rates.q_dot = quatRateFromBodyRate(Quaternion(q), omega_b).coeffs();  // q̇ = ½ q ⊗ [ω_b; 0]
+  rates.theta_dot = omega_b;
+}
+
+void RigidBodyModel::step() {
+  const std::size_t n = numWheels();
+  computeHeldInputs(held_);
+  const double h = dt_;
+  const double t0 = time();
+  const Vec4 q0 = state_.q_ib.coeffs();
+  const Vec3 w0 = state_.omega_b;
+  const double* speed0 = state_.wheel_speed.data();
+  double* speed_stage = stage_wheel_speed_.data();
+
+  // Classical RK4 (stage weights 1/6, 1/3, 1/3, 1/6).
+  evaluate(t0, q0, w0, speed0, held_, stage_[0]);
+  if (n > 0) applySpeedLimits(held_, stage_[0]);
+  const double fraction[3] = {0.5, 0.5, 1.0};
+  for (int s = 1; s < 4; ++s) {
+    const Rates& prev = stage_[s - 1];
+    const double c = fraction[s - 1] * h;
+    for (std::size_t k = 0; k < n; ++k) speed_stage[k] = speed0[k] + c * prev.wheel_accel[k];
+    evaluate(t0 + c, q0 + c * prev.q_dot, w0 + c * prev.omega_dot, speed_stage, held_, stage_[s]);
+  }
+  const double w6 = h / 6.0;
+  const Rates& k1 = stage_[0];
+  const Rates& k2 = stage_[1];
+  const Rates& k3 = stage_[2];
+  const Rates& k4 = stage_[3];
+  Vec4 q1 = q0 + w6 * (k1.q_dot + 2.0 * k2.q_dot + 2.0 * k3.q_dot + k4.q_dot);
+  if (params_.normalize_quaternion) q1.normalize();
+  state_.q_ib = Quaternion(q1);
+  state_.omega_b =
+      w0 + w6 * (k1.omega_dot + 2.0 * k2.omega_dot + 2.0 * k3.omega_dot + k4.omega_dot);
+  state_.theta_b += w6 * (k1.theta_dot + 2.0 * k2.theta_dot + 2.0 * k3.theta_dot + k4.theta_dot);
+  for (std::size_t k = 0; k < n; ++k) {
+    state_.wheel_speed[k] += w6 * (k1.wheel_accel[k] + 2.0 * k2.wheel_accel[k] +
+                                   2.0 * k3.wheel_accel[k] + k4.wheel_accel[k]);
+  }
+  ++state_.step_count;
+}
+
+void RigidBodyModel::advance(std::int64_t steps) {
+  for (std::int64_t i = 0; i < steps; ++i) step();
+}
+
+Truth RigidBodyModel::truth() const {
+  const std::size_t n = numWheels();
+  HeldInputs held;
+  held.motor_torque.assign(n, 0.0);
+  computeHeldInputs(held);
+  Rates rates;
+  rates.wheel_accel.assign(n, 0.0);
+  Vec3 gravity_b;
+  const double t = time();
+  evaluate(t, state_.q_ib.coeffs(), state_.omega_b, state_.wheel_speed.data(), held, rates,
+           &gravity_b);
+  applySpeedLimits(held, rates);
+
+  Truth out;
+  out.step_count = state_.step_count;
+  out.time_us = timeUs();
+  out.q_ib = state_.q_ib.canonical();
+  out.omega_b = state_.omega_b;
+  out.alpha_b = rates.omega_dot;
+  out.torque_control_b = held.torque_control_b;
+  out.torque_disturbance_b = gravity_b + params_.disturbances.constant_torque_b +
+                             state_.external_torque_b + held.torque_noise_b;
+  out.wheel_speed = state_.wheel_speed;
+  out.wheel_torque = held.motor_torque;
+  out.h_total_b = params_.inertia_b * state_.omega_b;
+  double rotor_energy = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec3 a = axes_b_.col(static_cast<Eigen::Index>(k));
+    const double speed = state_.wheel_speed[k];
+    out.torque_control_b -= a * held.motor_torque[k];
+    out.torque_friction_b += a * (friction_[k] * speed);
+    out.h_total_b += a * (wheel_inertia_[k] * speed);
+    const double rotor_momentum = wheel_inertia_[k] * (a.dot(state_.omega_b) + speed);  // g_k
+    out.h_wheels_b += a * rotor_momentum;
+    rotor_energy += 0.5 * rotor_momentum * rotor_momentum / wheel_inertia_[k];
+  }
+  // T = ½ ωᵀ J_s ω + ½ Σ g_k² / Jw_k, with J_s ω = J ω − Σ a_k Jw_k (a_k·ω).
+  const Vec3 body_momentum_b = out.h_total_b - out.h_wheels_b;  // = J_s ω
+  out.kinetic_energy = 0.5 * state_.omega_b.dot(body_momentum_b) + rotor_energy;
+  out.h_total_i = state_.q_ib.rotate(out.h_total_b);
+  out.theta_b = state_.theta_b;
+  out.position_i = orbit_.position_i(t);
+  return out;
+}
+
+}  // namespace attsim::dynamics
