@@ -1,3 +1,9 @@
 add_executable(core_tests quaternion_test.cpp random_test.cpp)
 target_link_libraries(core_tests PRIVATE attsim_math GTest::gtest_main attsim_warnings)
 gtest_discover_tests(core_tests)
+
+# Scenario loading (owner: config).
+add_executable(scenario_tests scenario_test.cpp)
+target_link_libraries(scenario_tests PRIVATE attsim_scenario GTest::gtest_main Threads::Threads attsim_warnings)
+target_compile_definitions(scenario_tests PRIVATE ATTSIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
+gtest_discover_tests(scenario_tests)
