@@ -4,6 +4,11 @@ add_library(attsim_math STATIC quaternion.cpp random.cpp)
 target_include_directories(attsim_math PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_math PUBLIC Eigen3::Eigen PRIVATE attsim_warnings)
 
+# Overlapping Allan deviation (sensor characterisation; used by the sensor tests and tools).
+add_library(attsim_allan STATIC allan.cpp)
+target_include_directories(attsim_allan PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(attsim_allan PRIVATE attsim_warnings)
+
 # Checks on attsim LCM messages before publishing and after decoding (no LCM transport; generated
 # types only). Owner: lcmtypes.
 add_library(attsim_message_checks STATIC message_checks.cpp)

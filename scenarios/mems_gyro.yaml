@@ -1,0 +1,14 @@
+# Overlay: replace the spacecraft-grade gyro of the default scenario by a consumer-grade MEMS gyro
+# (REFERENCES.md "Attitude models": ARW ~ 0.3 deg/sqrt(h), bias stability ~ 5 deg/h). Only
+# sensors.gyro changes; every other key keeps its default. Usage:
+#   attsim run scenarios/mems_gyro.yaml
+# Data-sheet keys are converted to SI on load (arw, bias_instability, initial_bias_b); see
+# sensors/README.md for the sources and for how bias_instability is modelled.
+sensors:
+  gyro:
+    arw_deg_per_sqrt_hr: 0.3            # [deg/sqrt(h)] angle random walk -> arw = 8.73e-5 rad/sqrt(s)
+    bias_instability_deg_per_hr: 5.0    # [deg/h] Gauss-Markov bias sigma -> 2.42e-5 rad/s
+    bias_correlation_time: 300          # [s] Gauss-Markov correlation time (assumed; see README)
+    rrw: 0                              # [rad/s^1.5] MEMS data sheets give no RRW; the Gauss-Markov
+                                        #   term carries the bias wander instead
+    initial_bias_deg_per_hr: [5.0, -5.0, 5.0]  # [deg/h] turn-on bias, one bias stability per axis
