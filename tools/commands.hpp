@@ -1,0 +1,14 @@
+// Subcommands of the `attsim` command. Each group lives in its own file and registers its
+// subcommands on the shared CLI::App; the callback stores the subcommand's exit status.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace attsim::tools {
+
+// run, cmd (tools/run_command.cpp)
+void addRunCommands(CLI::App& app, int* exit_code);
+// log info, export, replay (tools/log_commands.cpp)
+void addLogCommands(CLI::App& app, int* exit_code);
+
+}  // namespace attsim::tools
