@@ -397,7 +397,7 @@ void RigidBodyModel::applySpeedLimits(HeldInputs& held, Rates& rates) const {
   }
 }
 
-void RigidBodyModel::evaluate(double t, const Vec4& q, const Vec3& omega_b,
+void RigidBodyModel::evaluate(const Vec3& position_i, const Vec4& q, const Vec3& omega_b,
                               const double* wheel_speed, const HeldInputs& held, Rates& rates,
                               Vec3* torque_gravity_b) const {
   const std::size_t n = numWheels();
@@ -411,8 +411,7 @@ void RigidBodyModel::evaluate(double t, const Vec4& q, const Vec3& omega_b,
   }
   Vec3 torque_b = held.torque_external_b;
   if (params_.disturbances.gravity_gradient) {
-    const Vec3 gg_b =
-        gravityGradientTorque_b(orbit_.mu(), orbit_.position_i(t), Quaternion(q), inertia_b);
+    const Vec3 gg_b = gravityGradientTorque_b(orbit_.mu(), position_i, Quaternion(q), inertia_b);
     torque_b += gg_b;
     if (torque_gravity_b != nullptr) *torque_gravity_b = gg_b;
   } else if (torque_gravity_b != nullptr) {
@@ -440,14 +439,20 @@ void RigidBodyModel::step() {
   double* speed_stage = stage_wheel_speed_.data();
 
   // Classical RK4 (stage weights 1/6, 1/3, 1/3, 1/6).
-  evaluate(t0, q0, w0, speed0, held_, stage_[0]);
+  // Orbit positions at the stage times t0, t0 + h/2 (stages 2 and 3) and t0 + h.
+  Vec3 position_i[3] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+  if (params_.disturbances.gravity_gradient) {
+    for (int i = 0; i < 3; ++i) position_i[i] = orbit_.position_i(t0 + 0.5 * i * h);
+  }
+  evaluate(position_i[0], q0, w0, speed0, held_, stage_[0]);
   if (n > 0) applySpeedLimits(held_, stage_[0]);
   const double fraction[3] = {0.5, 0.5, 1.0};
   for (int s = 1; s < 4; ++s) {
     const Rates& prev = stage_[s - 1];
     const double c = fraction[s - 1] * h;
     for (std::size_t k = 0; k < n; ++k) speed_stage[k] = speed0[k] + c * prev.wheel_accel[k];
-    evaluate(t0 + c, q0 + c * prev.q_dot, w0 + c * prev.omega_dot, speed_stage, held_, stage_[s]);
+    evaluate(position_i[s == 3 ? 2 : 1], q0 + c * prev.q_dot, w0 + c * prev.omega_dot, speed_stage,
+             held_, stage_[s]);
   }
   const double w6 = h / 6.0;
   const Rates& k1 = stage_[0];
@@ -480,7 +485,8 @@ Truth RigidBodyModel::truth() const {
   rates.wheel_accel.assign(n, 0.0);
   Vec3 gravity_b;
   const double t = time();
-  evaluate(t, state_.q_ib.coeffs(), state_.omega_b, state_.wheel_speed.data(), held, rates,
+  const Vec3 position_i = orbit_.position_i(t);
+  evaluate(position_i, state_.q_ib.coeffs(), state_.omega_b, state_.wheel_speed.data(), held, rates,
            &gravity_b);
   applySpeedLimits(held, rates);
 
@@ -512,7 +518,7 @@ Truth RigidBodyModel::truth() const {
   out.kinetic_energy = 0.5 * state_.omega_b.dot(body_momentum_b) + rotor_energy;
   out.h_total_i = state_.q_ib.rotate(out.h_total_b);
   out.theta_b = state_.theta_b;
-  out.position_i = orbit_.position_i(t);
+  out.position_i = position_i;
   return out;
 }
 

@@ -171,8 +171,9 @@ class RigidBodyModel {
   void computeHeldInputs(HeldInputs& held) const;
   void applySpeedLimits(HeldInputs& held, Rates& rates_now) const;
   Vec3 noiseTorque_b(std::int64_t step_count) const;
-  void evaluate(double t, const Vec4& q, const Vec3& omega_b, const double* wheel_speed,
-                const HeldInputs& held, Rates& rates, Vec3* torque_gravity_b = nullptr) const;
+  void evaluate(const Vec3& position_i, const Vec4& q, const Vec3& omega_b,
+                const double* wheel_speed, const HeldInputs& held, Rates& rates,
+                Vec3* torque_gravity_b = nullptr) const;
   void checkSizes(const State& state) const;
 
   Params params_;
