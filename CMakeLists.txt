@@ -31,6 +31,7 @@ target_compile_options(attsim_warnings INTERFACE -Wall -Wextra -Wpedantic -Werro
 
 enable_testing()
 include(GoogleTest)
+include(${PROJECT_SOURCE_DIR}/cmake/AttsimTesting.cmake)  # attsim_add_netns_test()
 
 add_subdirectory(lcmtypes)
 add_subdirectory(core)

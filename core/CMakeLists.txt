@@ -15,6 +15,15 @@ add_library(attsim_message_checks STATIC message_checks.cpp)
 target_include_directories(attsim_message_checks PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_message_checks PUBLIC attsim_lcmtypes PRIVATE attsim_warnings)
 
+# LCM node plumbing every process uses: LcmNode (typed subscribe, sequencing, resend, loop,
+# heartbeat), the common CLI options and logging set-up, clocks, network-namespace guard.
+# Owner: plumbing.
+add_library(attsim_node STATIC lcm_node.cpp cli.cpp clock.cpp network_namespace.cpp)
+target_include_directories(attsim_node PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(attsim_node
+  PUBLIC attsim_lcmtypes attsim_math spdlog::spdlog CLI11::CLI11 Threads::Threads
+  PRIVATE attsim_warnings)
+
 # Scenario loading and validation (no LCM). scenarios/default.yaml is embedded at build time as a
 # byte array, so every binary has the default scenario whatever its working directory.
 # Owner: config.

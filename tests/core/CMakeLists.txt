@@ -7,3 +7,8 @@ add_executable(scenario_tests scenario_test.cpp)
 target_link_libraries(scenario_tests PRIVATE attsim_scenario GTest::gtest_main Threads::Threads attsim_warnings)
 target_compile_definitions(scenario_tests PRIVATE ATTSIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
 gtest_discover_tests(scenario_tests)
+
+# LcmNode over memq:// (in-process transport, no network): owner plumbing.
+add_executable(lcm_node_tests lcm_node_test.cpp)
+target_link_libraries(lcm_node_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
+gtest_discover_tests(lcm_node_tests)

@@ -1,0 +1,93 @@
+#include "core/clock.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <stdexcept>
+
+namespace attsim {
+
+std::int64_t wallUtimeNow() {
+  using namespace std::chrono;
+  return duration_cast<microseconds>(system_clock::now().time_since_epoch()).count();
+}
+
+double monotonicNow() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+bool sleepUntilMonotonic(double deadline_s) {
+  if (!(deadline_s > 0.0)) return true;
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(std::floor(deadline_s));
+  ts.tv_nsec = static_cast<long>((deadline_s - std::floor(deadline_s)) * 1e9);
+  if (ts.tv_nsec >= 1000000000L) {
+    ts.tv_sec += 1;
+    ts.tv_nsec -= 1000000000L;
+  }
+  // TIMER_ABSTIME: an absolute deadline, so the time spent computing a step does not add up.
+  return clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == 0;
+}
+
+ClockMode parseClockMode(const std::string& text) {
+  if (text == "lockstep") return ClockMode::Lockstep;
+  if (text == "realtime") return ClockMode::Realtime;
+  throw std::invalid_argument("clock mode must be 'lockstep' or 'realtime', got '" + text + "'");
+}
+
+const char* toString(ClockMode mode) {
+  return mode == ClockMode::Lockstep ? "lockstep" : "realtime";
+}
+
+PeriodStats::PeriodStats(double configured_rate_hz) {
+  setConfiguredRate(configured_rate_hz);
+}
+
+void PeriodStats::setConfiguredRate(double configured_rate_hz) {
+  configured_rate_hz_ = std::isfinite(configured_rate_hz) ? configured_rate_hz : 0.0;
+}
+
+void PeriodStats::record(double t_s) {
+  if (window_start_s_ < 0.0) window_start_s_ = t_s;
+  if (last_output_s_ >= 0.0) periods_s_.push_back(t_s - last_output_s_);
+  last_output_s_ = t_s;
+  ++count_;
+}
+
+PeriodStats::Summary PeriodStats::takeSummary(double now_s) {
+  Summary summary;
+  summary.count = count_;
+  const double window_s = window_start_s_ >= 0.0 ? now_s - window_start_s_ : 0.0;
+  if (window_s > 0.0) summary.rate_hz = static_cast<double>(count_) / window_s;
+  if (!periods_s_.empty()) {
+    double nominal_s = 0.0;
+    if (configured_rate_hz_ > 0.0) {
+      nominal_s = 1.0 / configured_rate_hz_;
+    } else {
+      for (double p : periods_s_) nominal_s += p;
+      nominal_s /= static_cast<double>(periods_s_.size());
+    }
+    std::vector<double> jitter_us;
+    jitter_us.reserve(periods_s_.size());
+    for (double p : periods_s_) jitter_us.push_back(1e6 * std::fabs(p - nominal_s));
+    // Nearest-rank p99: the smallest value with at least 99 % of samples at or below it.
+    const auto rank =
+        static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(jitter_us.size())));
+    const std::size_t index = rank == 0 ? 0 : rank - 1;
+    std::nth_element(jitter_us.begin(), jitter_us.begin() + static_cast<std::ptrdiff_t>(index),
+                     jitter_us.end());
+    summary.jitter_p99_us = jitter_us[index];
+    summary.jitter_max_us = *std::max_element(jitter_us.begin(), jitter_us.end());
+  }
+  // The new window starts now; the last output stays as the reference for the next period.
+  window_start_s_ = now_s;
+  count_ = 0;
+  periods_s_.clear();
+  return summary;
+}
+
+}  // namespace attsim

@@ -1,0 +1,623 @@
+#include "core/lcm_node.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+
+namespace attsim {
+namespace {
+
+constexpr const char* kLcmDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";  // LCM 1.3.1 default
+constexpr const char* kResendChannel = "RESEND";
+constexpr const char* kHeartbeatChannel = "HEARTBEAT";
+// Messages handled per spinOnce before timers get their turn, so a flood cannot starve the
+// heartbeat or resend deadlines.
+constexpr int kMaxMessagesPerSpin = 1000;
+constexpr double kLogIntervalS = 1.0;  // [s] at most one log line per key per second
+
+// Process-wide: SIGINT/SIGTERM set the flag and write a byte to the pipe, which every node's
+// ppoll also watches. (The signal may land on LCM's receive thread, so a flag alone would only
+// be seen at the next timer.) Both operations are async-signal-safe.
+std::atomic<bool> g_signal_stop{false};
+int g_signal_pipe[2] = {-1, -1};
+
+extern "C" void onStopSignal(int /*signo*/) {
+  g_signal_stop.store(true);
+  if (g_signal_pipe[1] >= 0) {
+    const char byte = 's';
+    [[maybe_unused]] const ssize_t n = write(g_signal_pipe[1], &byte, 1);
+  }
+}
+
+void installStopSignalHandlers() {
+  static bool installed = false;
+  if (installed) return;
+  installed = true;
+  if (pipe2(g_signal_pipe, O_NONBLOCK | O_CLOEXEC) != 0) {
+    g_signal_pipe[0] = g_signal_pipe[1] = -1;
+  }
+  struct sigaction action {};
+  action.sa_handler = onStopSignal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = 0;  // no SA_RESTART: ppoll returns EINTR
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+void drainFd(int fd) {
+  char buffer[64];
+  while (fd >= 0 && read(fd, buffer, sizeof buffer) > 0) {
+  }
+}
+
+// Start time in us, unique within the process (tests create several nodes in one process).
+std::int64_t uniquePublisherId(std::int64_t start_utime) {
+  static std::atomic<std::int64_t> last{0};
+  std::int64_t previous = last.load();
+  std::int64_t id = start_utime;
+  do {
+    id = std::max(start_utime, previous + 1);
+  } while (!last.compare_exchange_weak(previous, id));
+  return id;
+}
+
+}  // namespace
+
+std::string resolveLcmUrl(const std::string& explicit_url) {
+  if (!explicit_url.empty()) return explicit_url;
+  const char* env = std::getenv("LCM_DEFAULT_URL");
+  if (env != nullptr && env[0] != '\0') return env;
+  return kLcmDefaultUrl;
+}
+
+NodeConfig nodeConfigFrom(const NodeOptions& options, const std::string& process_name) {
+  NodeConfig config;
+  config.process_name = process_name;
+  config.lcm_url = options.lcm_url;
+  config.prefix = options.prefix;
+  return config;
+}
+
+LcmNode::LcmNode(const NodeOptions& options, const std::string& process_name)
+    : LcmNode(nodeConfigFrom(options, process_name)) {}
+
+LcmNode::LcmNode(NodeConfig config)
+    : config_(std::move(config)),
+      url_(resolveLcmUrl(config_.lcm_url)),
+      lcm_(url_),
+      start_utime_(wallUtimeNow()),
+      publisher_id_(config_.publisher_id > 0 ? config_.publisher_id
+                                             : uniquePublisherId(start_utime_)) {
+  if (!lcm_.good()) {
+    throw NodeError("cannot create LCM for URL '" + url_ +
+                    "': check the URL; for udpm:// multicast must be routed on the interface "
+                    "(ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo); LCM's own "
+                    "message, if any, is printed above");
+  }
+  if (pipe2(wake_pipe_, O_NONBLOCK | O_CLOEXEC) != 0) {
+    throw NodeError(std::string("pipe2 failed: ") + std::strerror(errno));
+  }
+  if (config_.install_signal_handlers) installStopSignalHandlers();
+  if (config_.serve_resend_requests) {
+    lcm::Subscription* sub =
+        lcm_.subscribeFunction(channelName(kResendChannel), &LcmNode::onResendRequest, this);
+    if (sub != nullptr) sub->setQueueCapacity(1000);
+  }
+  if (config_.heartbeat_period_s > 0.0) {
+    addTimer(config_.heartbeat_period_s, [this] { publishHeartbeat(); });
+  }
+  spdlog::debug("LcmNode {} on {} prefix '{}' publisher_id {}", config_.process_name, url_,
+                config_.prefix, publisher_id_);
+}
+
+LcmNode::~LcmNode() {
+  for (int& fd : wake_pipe_) {
+    if (fd >= 0) close(fd);
+    fd = -1;
+  }
+}
+
+// ---------------------------------------------------------------------------------- receive
+
+void LcmNode::addSubscription(std::unique_ptr<detail::SubscriptionBase> subscription) {
+  subscription->node = this;
+  lcm::Subscription* sub =
+      lcm_.subscribeFunction(subscription->pattern(), &LcmNode::onRawMessage, subscription.get());
+  if (sub == nullptr) {
+    throw NodeError("LCM refused subscription to '" + subscription->pattern() + "'");
+  }
+  sub->setQueueCapacity(subscription->options().queue_capacity);
+  subscriptions_.push_back(std::move(subscription));
+}
+
+void LcmNode::onRawMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
+                           detail::SubscriptionBase* subscription) {
+  LcmNode* node = subscription->node;
+  // Nothing may propagate through LCM's C frames: keep the exception, rethrow after handle().
+  try {
+    node->handleDatagram(*subscription, *rbuf, channel);
+  } catch (...) {
+    if (!node->pending_exception_) node->pending_exception_ = std::current_exception();
+  }
+}
+
+void LcmNode::handleDatagram(detail::SubscriptionBase& subscription, const lcm::ReceiveBuffer& rbuf,
+                             const std::string& channel) {
+  detail::Pending pending;
+  std::string error;
+  if (!subscription.decode(rbuf, channel, &pending, &error)) {
+    ++counters_.decode_errors;
+    std::int64_t suppressed = 0;
+    if (rateLimited("decode:" + channel, &suppressed)) {
+      spdlog::warn(
+          "dropped undecodable datagram on {} ({} bytes, expected {}): {}{}", channel,
+          rbuf.data_size, subscription.typeName(), error,
+          suppressed > 0 ? fmt::format(" [{} more since last report]", suppressed) : std::string());
+    }
+    return;
+  }
+
+  const SubscribeOptions& options = subscription.options();
+  const RxInfo& info = pending.info;
+  auto& streams = subscription.streams();
+  auto& newest = subscription.newestPublisher();
+  auto newest_found = newest.find(channel);
+  const bool channel_known = newest_found != newest.end();
+  if (options.newest_publisher_only && channel_known) {
+    const std::int64_t current_id = newest_found->second;
+    if (info.publisher_id < current_id) {
+      // An older instance (or a late datagram from it) after a restart: never mix the two.
+      ++counters_.stale_publisher;
+      return;
+    }
+    if (info.publisher_id > current_id) {
+      auto old = streams.find({channel, current_id});
+      if (old != streams.end()) {
+        if (!old->second.held.empty()) {
+          giveUpGap(subscription, channel, old->second, "its publisher restarted");
+        }
+        streams.erase(old);
+      }
+    }
+  }
+  auto found = streams.find({channel, info.publisher_id});
+  if (found == streams.end()) {
+    detail::StreamState fresh;
+    fresh.publisher_id = info.publisher_id;
+    const bool started_after_subscribing = info.publisher_id > subscription.subscribedUtime();
+    if (channel_known) {
+      ++counters_.new_publishers;
+      spdlog::info("new publisher on {}: publisher_id {} (newest before: {}){}", channel,
+                   info.publisher_id, newest_found->second,
+                   started_after_subscribing ? ", a restart: its sequence is owed from 0" : "");
+    }
+    fresh.next_seq = options.owed_from_seq0 || started_after_subscribing ? 0 : info.seq;
+    fresh.highest_seen = fresh.next_seq - 1;
+    found = streams
+                .emplace(detail::SubscriptionBase::StreamKey{channel, info.publisher_id},
+                         std::move(fresh))
+                .first;
+  }
+  if (!channel_known || info.publisher_id > newest_found->second) {
+    newest[channel] = info.publisher_id;
+  }
+  detail::StreamState& stream = found->second;
+
+  if (info.seq > stream.highest_seen + 1) counters_.seq_gaps += info.seq - stream.highest_seen - 1;
+  stream.highest_seen = std::max(stream.highest_seen, info.seq);
+
+  if (info.seq < stream.next_seq || stream.held.count(info.seq) != 0) {
+    ++counters_.duplicates;
+    return;
+  }
+  if (options.delivery == Delivery::Latest) {
+    stream.next_seq = info.seq + 1;
+    deliver(pending);
+    return;
+  }
+  // InOrder
+  if (info.seq == stream.next_seq) {
+    stream.next_seq = info.seq + 1;
+    deliver(pending);
+    drainHeld(subscription, stream);
+  } else {
+    const std::int64_t seq = info.seq;
+    stream.held.emplace(seq, std::move(pending));
+    if (stream.held.size() > options.max_held) {
+      giveUpGap(subscription, channel, stream, "too many messages held behind it");
+    }
+  }
+  updateGap(subscription, stream, monotonicNow());
+}
+
+void LcmNode::deliver(detail::Pending& pending) {
+  ++counters_.msgs_in;
+  pending.deliver(pending.info);
+}
+
+void LcmNode::drainHeld(detail::SubscriptionBase& /*subscription*/, detail::StreamState& stream) {
+  while (!stream.held.empty() && stream.held.begin()->first == stream.next_seq) {
+    detail::Pending pending = std::move(stream.held.begin()->second);
+    stream.held.erase(stream.held.begin());
+    ++stream.next_seq;  // before delivering, so a throwing handler leaves the state consistent
+    deliver(pending);
+  }
+}
+
+void LcmNode::updateGap(const detail::SubscriptionBase& subscription, detail::StreamState& stream,
+                        double now_s) {
+  if (stream.held.empty()) {
+    stream.gap_active = false;
+    stream.attempts = 0;
+    return;
+  }
+  if (!stream.gap_active || stream.gap_front != stream.next_seq) {
+    stream.gap_active = true;
+    stream.gap_front = stream.next_seq;
+    stream.attempts = 0;
+    stream.next_request_s = now_s + subscription.options().resend_after_s;
+  }
+}
+
+void LcmNode::giveUpGap(detail::SubscriptionBase& subscription, const std::string& channel,
+                        detail::StreamState& stream, const char* why) {
+  if (stream.held.empty()) return;
+  const std::int64_t first_missing = stream.next_seq;
+  const std::int64_t resume_seq = stream.held.begin()->first;
+  const std::int64_t lost = resume_seq - first_missing;
+  ++counters_.gaps_given_up;
+  counters_.msgs_lost += lost;
+  spdlog::warn(
+      "GAVE UP on {} seq {}..{} ({} message(s) from publisher {}) after {} resend request(s): "
+      "{}; continuing from seq {}",
+      channel, first_missing, resume_seq - 1, lost, stream.publisher_id, stream.attempts, why,
+      resume_seq);
+  stream.next_seq = resume_seq;
+  stream.gap_active = false;
+  drainHeld(subscription, stream);
+  updateGap(subscription, stream, monotonicNow());
+}
+
+void LcmNode::serviceGaps(double now_s) {
+  // By index: a handler run by a give-up may add subscriptions.
+  for (std::size_t i = 0; i < subscriptions_.size(); ++i) {
+    detail::SubscriptionBase* subscription = subscriptions_[i].get();
+    if (subscription->options().delivery != Delivery::InOrder) continue;
+    for (auto& [key, stream] : subscription->streams()) {
+      const std::string& channel = key.first;
+      if (!stream.gap_active || now_s < stream.next_request_s) continue;
+      if (stream.attempts >= subscription->options().resend_max_attempts) {
+        giveUpGap(*subscription, channel, stream, "resend limit reached");
+        continue;
+      }
+      const std::int64_t last_missing = stream.held.begin()->first - 1;
+      sendResendRequest(channel, stream.next_seq, last_missing);
+      ++stream.attempts;
+      stream.next_request_s = now_s + subscription->options().resend_retry_s;
+      spdlog::debug("resend request {} seq {}..{} (attempt {})", channel, stream.next_seq,
+                    last_missing, stream.attempts);
+    }
+  }
+}
+
+double LcmNode::earliestDeadline() const {
+  double earliest = std::numeric_limits<double>::infinity();
+  for (const auto& [id, timer] : timers_) earliest = std::min(earliest, timer.next_s);
+  for (const auto& subscription : subscriptions_) {
+    if (subscription->options().delivery != Delivery::InOrder) continue;
+    for (const auto& entry : subscription->streams()) {
+      if (entry.second.gap_active) earliest = std::min(earliest, entry.second.next_request_s);
+    }
+  }
+  return earliest;
+}
+
+// ----------------------------------------------------------------------------------- resend
+
+void LcmNode::requestResend(const std::string& channel, std::int64_t first_seq,
+                            std::int64_t last_seq) {
+  sendResendRequest(channelName(channel), first_seq, last_seq);
+}
+
+bool LcmNode::requestMissing(const std::string& channel) {
+  const std::string full = channelName(channel);
+  bool sent = false;
+  for (auto& subscription : subscriptions_) {
+    if (subscription->options().delivery != Delivery::InOrder) continue;
+    for (const auto& [key, stream] : subscription->streams()) {
+      if (key.first != full) continue;
+      sendResendRequest(full, stream.next_seq, -1);
+      sent = true;
+    }
+  }
+  return sent;
+}
+
+void LcmNode::sendResendRequest(const std::string& full_channel, std::int64_t first_seq,
+                                std::int64_t last_seq) {
+  resend_request_t request;
+  request.header.sim_utime = sim_utime_;
+  request.channel = full_channel;
+  request.first_seq = first_seq;
+  request.last_seq = last_seq;
+  request.requester = config_.prefix + config_.process_name;
+  if (publishTyped(channelName(kResendChannel), request, /*internal=*/true) >= 0) {
+    ++counters_.resend_requests_sent;
+  }
+}
+
+void LcmNode::onResendRequest(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
+                              LcmNode* node) {
+  try {
+    node->handleResendRequest(*rbuf, channel);
+  } catch (...) {
+    if (!node->pending_exception_) node->pending_exception_ = std::current_exception();
+  }
+}
+
+void LcmNode::handleResendRequest(const lcm::ReceiveBuffer& rbuf, const std::string& channel) {
+  resend_request_t request;
+  int status = -1;
+  try {
+    status = request.decode(rbuf.data, 0, static_cast<int>(rbuf.data_size));
+  } catch (const std::exception&) {
+    status = -1;
+  }
+  if (status < 0 || static_cast<std::uint32_t>(status) != rbuf.data_size) {
+    ++counters_.decode_errors;
+    std::int64_t suppressed = 0;
+    if (rateLimited("decode:" + channel, &suppressed)) {
+      spdlog::warn("dropped undecodable datagram on {} ({} bytes, expected resend_request_t)",
+                   channel, rbuf.data_size);
+    }
+    return;
+  }
+  if (request.header.publisher_id == publisher_id_) return;  // our own request, looped back
+  auto found = histories_.find(request.channel);
+  if (found == histories_.end()) return;  // not ours to answer
+  History& history = found->second;
+  ++counters_.resend_requests_served;
+  const std::int64_t newest = history.next_seq - 1;
+  const std::int64_t first = std::max<std::int64_t>(request.first_seq, 0);
+  const std::int64_t last = request.last_seq < 0 ? newest : request.last_seq;
+  // Only the part of [first, last] still in history is republished; the rest is counted, not
+  // looped over (a request may name any range).
+  const std::int64_t kept_first = std::max(first, history.first_seq);
+  const std::int64_t kept_last = std::min(last, newest);
+  std::int64_t unavailable = last >= first ? last - first + 1 : 0;
+  for (std::int64_t seq = kept_first; seq <= kept_last; ++seq) {
+    const auto index = static_cast<std::size_t>(seq - history.first_seq);
+    const std::vector<std::uint8_t>& bytes = history.payloads[index];
+    --unavailable;
+    // The same bytes as the first time, header included: consumers drop the copy they have.
+    if (lcm_.publish(request.channel, bytes.data(), static_cast<unsigned>(bytes.size())) == 0) {
+      ++counters_.resent_msgs;
+    } else {
+      ++counters_.publish_errors;
+    }
+  }
+  if (unavailable > 0) {
+    counters_.resend_unavailable += unavailable;
+    std::int64_t suppressed = 0;
+    if (rateLimited("unavailable:" + request.channel, &suppressed)) {
+      spdlog::warn("{} asked for {} seq {}..{}: {} of them not in history (kept {}..{})",
+                   request.requester, request.channel, request.first_seq, request.last_seq,
+                   unavailable, history.first_seq, newest);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------- publish
+
+std::int64_t LcmNode::publishEncoded(const std::string& full_channel, History& history,
+                                     std::vector<std::uint8_t>&& bytes, bool internal) {
+  const std::int64_t seq = history.next_seq++;
+  const int status = lcm_.publish(full_channel, bytes.data(), static_cast<unsigned>(bytes.size()));
+  if (status == 0) {
+    if (!internal) ++counters_.msgs_out;
+  } else {
+    ++counters_.publish_errors;
+    std::int64_t suppressed = 0;
+    if (rateLimited("publish:" + full_channel, &suppressed)) {
+      spdlog::warn("publish on {} failed (seq {}); kept for resend", full_channel, seq);
+    }
+  }
+  if (history.payloads.empty()) history.first_seq = seq;
+  history.payloads.push_back(std::move(bytes));
+  while (history.payloads.size() > std::max<std::size_t>(config_.history_depth, 1)) {
+    history.payloads.pop_front();
+    ++history.first_seq;
+  }
+  if (!internal && full_channel == main_output_channel_) main_output_stats_.record(monotonicNow());
+  return seq;
+}
+
+void LcmNode::noteEncodeFailure(const std::string& full_channel) {
+  ++counters_.publish_errors;
+  std::int64_t suppressed = 0;
+  if (rateLimited("encode:" + full_channel, &suppressed)) {
+    spdlog::error("could not encode a message for {} (array length fields vs sizes?)",
+                  full_channel);
+  }
+}
+
+// ------------------------------------------------------------------------------- heartbeats
+
+void LcmNode::setState(std::int8_t state, const std::string& note) {
+  state_ = state;
+  note_ = note;
+}
+
+void LcmNode::setMainOutput(const std::string& channel, double configured_rate_hz) {
+  main_output_channel_ = channelName(channel);
+  main_output_stats_.setConfiguredRate(configured_rate_hz);
+}
+
+void LcmNode::publishHeartbeat() {
+  const PeriodStats::Summary output = main_output_stats_.takeSummary(monotonicNow());
+  heartbeat_t heartbeat;
+  heartbeat.header.sim_utime = sim_utime_;
+  heartbeat.process = config_.prefix + config_.process_name;
+  heartbeat.pid = static_cast<std::int32_t>(getpid());
+  heartbeat.start_utime = start_utime_;
+  heartbeat.sim_utime = sim_utime_;
+  heartbeat.rate_hz = output.rate_hz;
+  heartbeat.configured_rate_hz = main_output_stats_.configuredRate();
+  heartbeat.jitter_p99_us = output.jitter_p99_us;
+  heartbeat.jitter_max_us = output.jitter_max_us;
+  heartbeat.msgs_in = counters_.msgs_in;
+  heartbeat.msgs_out = counters_.msgs_out;
+  heartbeat.decode_errors = counters_.decode_errors;
+  heartbeat.rejected = counters_.rejected;
+  heartbeat.seq_gaps = counters_.seq_gaps;
+  heartbeat.state = state_;
+  heartbeat.note = note_;
+  publishTyped(channelName(kHeartbeatChannel), heartbeat, /*internal=*/true);
+}
+
+void LcmNode::countRejected() {
+  ++counters_.rejected;
+}
+
+void LcmNode::countRejected(const std::string& channel, const std::string& reason) {
+  ++counters_.rejected;
+  std::int64_t suppressed = 0;
+  if (rateLimited("rejected:" + channel, &suppressed)) {
+    spdlog::warn(
+        "rejected a message on {}: {}{}", channel, reason,
+        suppressed > 0 ? fmt::format(" [{} more since last report]", suppressed) : std::string());
+  }
+}
+
+bool LcmNode::rateLimited(const std::string& key, std::int64_t* suppressed) {
+  RateLimit& limit = rate_limits_[key];
+  const double now_s = monotonicNow();
+  if (now_s - limit.last_s < kLogIntervalS) {
+    ++limit.suppressed;
+    return false;
+  }
+  *suppressed = limit.suppressed;
+  limit.suppressed = 0;
+  limit.last_s = now_s;
+  return true;
+}
+
+// ------------------------------------------------------------------------------ loop/timers
+
+LcmNode::TimerId LcmNode::addTimer(double period_s, std::function<void()> callback) {
+  if (!(period_s > 0.0) || !std::isfinite(period_s)) {
+    throw std::invalid_argument("timer period must be a positive number of seconds");
+  }
+  const TimerId id = next_timer_id_++;
+  timers_[id] = Timer{period_s, monotonicNow() + period_s, std::move(callback)};
+  return id;
+}
+
+void LcmNode::cancelTimer(TimerId id) {
+  timers_.erase(id);
+}
+
+void LcmNode::runDueTimers(double now_s) {
+  std::vector<TimerId> due;
+  for (const auto& [id, timer] : timers_) {
+    if (timer.next_s <= now_s) due.push_back(id);
+  }
+  for (TimerId id : due) {
+    auto found = timers_.find(id);
+    if (found == timers_.end()) continue;  // cancelled by an earlier callback
+    Timer& timer = found->second;
+    // Absolute deadlines: no drift; ticks missed while busy are skipped, not bunched.
+    timer.next_s += timer.period_s;
+    if (timer.next_s <= now_s) {
+      timer.next_s += std::ceil((now_s - timer.next_s) / timer.period_s + 1e-12) * timer.period_s;
+      if (timer.next_s <= now_s) timer.next_s += timer.period_s;
+    }
+    std::function<void()> callback = timer.callback;  // the callback may cancel its own timer
+    callback();
+  }
+}
+
+int LcmNode::spinOnce(double max_wait_s) {
+  const double now_s = monotonicNow();
+  double deadline_s = now_s + std::max(0.0, std::isfinite(max_wait_s) ? max_wait_s : 3600.0);
+  deadline_s = std::min(deadline_s, earliestDeadline());
+  const double wait_s = std::max(0.0, deadline_s - now_s);
+
+  pollfd fds[3] = {
+      {lcm_.getFileno(), POLLIN, 0}, {wake_pipe_[0], POLLIN, 0}, {g_signal_pipe[0], POLLIN, 0}};
+  const nfds_t nfds = config_.install_signal_handlers && g_signal_pipe[0] >= 0 ? 3 : 2;
+  timespec timeout{};
+  timeout.tv_sec = static_cast<time_t>(wait_s);
+  timeout.tv_nsec = static_cast<long>((wait_s - static_cast<double>(timeout.tv_sec)) * 1e9);
+  const int ready = stopRequested() ? 0 : ppoll(fds, nfds, &timeout, nullptr);
+  if (ready < 0 && errno != EINTR) {
+    throw NodeError(std::string("ppoll failed: ") + std::strerror(errno));
+  }
+  if (ready > 0) {
+    if ((fds[1].revents & POLLIN) != 0) drainFd(wake_pipe_[0]);
+    if (nfds == 3 && (fds[2].revents & POLLIN) != 0) {
+      // Leave a byte for the other nodes of this process; the flag is what matters.
+      g_signal_stop.store(true);
+    }
+  }
+
+  int handled = 0;
+  if (ready > 0 && (fds[0].revents & POLLIN) != 0) {
+    while (handled < kMaxMessagesPerSpin) {
+      const int status = lcm_.handleTimeout(0);
+      if (status <= 0) break;
+      ++handled;
+      if (pending_exception_) {
+        std::exception_ptr exception = pending_exception_;
+        pending_exception_ = nullptr;
+        std::rethrow_exception(exception);
+      }
+    }
+  }
+  const double after_s = monotonicNow();
+  runDueTimers(after_s);
+  serviceGaps(after_s);
+  return handled;
+}
+
+bool LcmNode::spinUntil(const std::function<bool()>& done, double timeout_s) {
+  const double deadline_s = monotonicNow() + timeout_s;
+  while (!done()) {
+    const double left_s = deadline_s - monotonicNow();
+    if (left_s <= 0.0 || stopRequested()) return done();
+    spinOnce(std::min(left_s, 0.1));
+  }
+  return true;
+}
+
+void LcmNode::spin() {
+  if (state_ == heartbeat_t::STATE_STARTING) state_ = heartbeat_t::STATE_RUNNING;
+  if (config_.heartbeat_period_s > 0.0) publishHeartbeat();
+  while (!stopRequested()) spinOnce(1.0);
+  state_ = heartbeat_t::STATE_STOPPING;
+  if (config_.heartbeat_period_s > 0.0) publishHeartbeat();
+  spdlog::info("{} stopping", config_.process_name);
+}
+
+void LcmNode::stop() {
+  stop_requested_.store(true);
+  if (wake_pipe_[1] >= 0) {
+    const char byte = 'w';
+    [[maybe_unused]] const ssize_t n = write(wake_pipe_[1], &byte, 1);
+  }
+}
+
+bool LcmNode::stopRequested() const {
+  return stop_requested_.load() || (config_.install_signal_handlers && g_signal_stop.load());
+}
+
+}  // namespace attsim
