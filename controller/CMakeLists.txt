@@ -7,3 +7,15 @@ add_library(attsim_controller_models STATIC
   wheel_allocation.cpp)
 target_include_directories(attsim_controller_models PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_controller_models PUBLIC attsim_math PRIVATE attsim_warnings)
+
+# Scenario -> controller params and schedule, the per-control-instant logic (ControllerCore) and
+# message <-> struct mapping, shared by attsim-controller and the in-process runner (no transport).
+add_library(attsim_controller_config STATIC controller_config.cpp)
+target_include_directories(attsim_controller_config PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(attsim_controller_config
+  PUBLIC attsim_controller_models attsim_scenario attsim_message_checks PRIVATE attsim_warnings)
+
+# The process (protocol.md).
+add_executable(attsim-controller controller_main.cpp)
+target_link_libraries(attsim-controller
+  PRIVATE attsim_controller_config attsim_node CLI11::CLI11 spdlog::spdlog attsim_warnings)

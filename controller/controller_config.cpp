@@ -1,0 +1,556 @@
+#include "controller/controller_config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "core/message_checks.hpp"
+
+namespace attsim {
+namespace {
+
+constexpr double kRadPerDeg = M_PI / 180.0;
+// [rad/s] floor of the MEKF's prior bias σ: the scenario's initial bias may be zero, and the
+// filter's prior must still admit the textbook 0.1 °/h bias of a spacecraft-grade gyro.
+constexpr double kMinPriorBiasSigma = 0.1 * kRadPerDeg / 3600.0;
+// [-] |q| must be 1 within this for a received quaternion to be used (messages carry unit q).
+constexpr double kUnitNormTolerance = 1e-6;
+
+[[noreturn]] void fail(const Scenario& scenario, const std::string& key, const std::string& why) {
+  throw ScenarioError(scenario.sourceName() + ": " + key + ": " + why);
+}
+
+RateSchedule schedule(const Scenario& s, const std::string& key) {
+  try {
+    return RateSchedule::fromHz(s.getDouble(key), key);
+  } catch (const std::invalid_argument& e) {
+    fail(s, key, e.what());
+  }
+}
+
+GuidanceCommand scheduledCommand(const Scenario& s, std::size_t i) {
+  const std::string base = "controller.schedule[" + std::to_string(i) + "]";
+  GuidanceCommand c;
+  c.at_sim_utime = secondsToMicros(s.getDouble(base + ".at"));
+  c.verb = s.getString(base + ".verb");
+  if (s.has(base + ".q_ib")) c.q_ib = s.getQuaternion(base + ".q_ib");
+  if (s.has(base + ".reference")) c.reference = s.getString(base + ".reference");
+  if (s.has(base + ".axis_i")) c.axis_i = s.getVec3(base + ".axis_i").normalized();
+  if (s.has(base + ".rate")) c.rate_rad_s = s.getDouble(base + ".rate");
+  const std::string problem = c.problem();
+  if (!problem.empty()) fail(s, base, problem);
+  return c;
+}
+
+bool unitQuaternion(const double* q) {
+  for (int i = 0; i < 4; ++i)
+    if (!std::isfinite(q[i])) return false;
+  const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  return std::fabs(n - 1.0) < kUnitNormTolerance;
+}
+
+}  // namespace
+
+std::string GuidanceCommand::problem() const {
+  if (verb == "idle" || verb == "detumble") return "";
+  if (verb == "slew") return q_ib ? "" : "slew needs q_ib";
+  if (verb == "hold") return "";
+  if (verb == "track") {
+    if (reference == "nadir") return "";
+    if (reference == "spin") {
+      if (!axis_i.allFinite() || std::fabs(axis_i.norm() - 1.0) > 1e-6)
+        return "track spin needs a unit axis_i";
+      if (!std::isfinite(rate_rad_s)) return "track spin needs a finite rate";
+      return "";
+    }
+    return "track reference must be nadir or spin, got '" + reference + "'";
+  }
+  return "unknown verb '" + verb + "' (slew, hold, track, detumble, idle)";
+}
+
+ControllerConfig controllerConfigFromScenario(const Scenario& s) {
+  ControllerConfig c;
+  c.control = schedule(s, "controller.rate_hz");
+  c.gyro = schedule(s, "sensors.gyro.rate_hz");
+  c.star_tracker = schedule(s, "sensors.star_tracker.rate_hz");
+  c.truth = schedule(s, "run.truth_rate_hz");
+  if (c.control.period() % c.truth.period() != 0)
+    fail(s, "controller.rate_hz", "the control period must be a multiple of the truth period");
+  if (c.gyro.period() % c.truth.period() != 0)
+    fail(s, "sensors.gyro.rate_hz", "the gyro period must be a multiple of the truth period");
+  c.star_tracker_latency_us = secondsToMicros(s.getDouble("sensors.star_tracker.latency"));
+  c.estimator = s.getString("controller.estimator") == "truth" ? EstimatorKind::kTruth
+                                                               : EstimatorKind::kMekf;
+
+  const Mat3 inertia_b = s.getMat3("spacecraft.inertia");
+
+  // Wheels (scenario's list; empty: ideal actuator).
+  c.allocation.wheels.clear();
+  const std::size_t n_wheels = s.listSize("spacecraft.wheels");
+  for (std::size_t i = 0; i < n_wheels; ++i) {
+    const std::string base = "spacecraft.wheels[" + std::to_string(i) + "]";
+    WheelSpec w;
+    w.axis_b = s.getVec3(base + ".axis_b").normalized();
+    if (s.has(base + ".inertia")) w.inertia = s.getDouble(base + ".inertia");
+    if (s.has(base + ".max_torque")) w.max_torque = s.getDouble(base + ".max_torque");
+    if (s.has(base + ".max_speed")) w.max_speed = s.getDouble(base + ".max_speed");
+    c.allocation.wheels.push_back(w);
+  }
+  if (!c.allocation.wheels.empty()) {
+    try {
+      c.allocation.validate();
+    } catch (const std::invalid_argument& e) {
+      fail(s, "spacecraft.wheels", e.what());
+    }
+  }
+
+  // MEKF: the gyro's noise model and the tracker mounting from the sensor sections. The prior
+  // bias is zero (the filter does not know the true bias) with σ the scenario's largest bias.
+  c.mekf.gyro_arw = s.getDouble("sensors.gyro.arw");
+  c.mekf.gyro_rrw = s.getDouble("sensors.gyro.rrw");
+  c.mekf.initial_bias_b = Vec3::Zero();
+  c.mekf.initial_bias_sigma =
+      std::max(s.getVec3("sensors.gyro.initial_bias_b").cwiseAbs().maxCoeff(), kMinPriorBiasSigma);
+  c.mekf.q_bs = s.getQuaternion("sensors.star_tracker.q_bs");
+  try {
+    c.mekf.validate();
+  } catch (const std::invalid_argument& e) {
+    fail(s, "sensors.gyro", e.what());
+  }
+
+  const double max_torque = s.getDouble("controller.limits.max_torque");
+  const double max_rate = s.getDouble("controller.limits.max_rate");
+  c.guidance.inertia_b = inertia_b;
+  c.guidance.max_slew_rate = max_rate;
+  c.guidance.max_torque = max_torque;
+  c.guidance.detumble_rate_threshold = s.getDouble("controller.detumble.threshold");
+  c.guidance.detumble_dwell_s = s.getDouble("controller.detumble.dwell");
+  try {
+    c.guidance.validate();
+  } catch (const std::invalid_argument& e) {
+    fail(s, "controller.limits", e.what());
+  }
+
+  c.control_law.inertia_b = inertia_b;
+  c.control_law.natural_frequency = s.getDouble("controller.gains.natural_frequency");
+  c.control_law.damping = s.getDouble("controller.gains.damping");
+  // gains.integral is the integral corner frequency ω_i [rad/s]; the law's k_i = ratio ω_n³ J,
+  // i.e. ratio = ω_i / ω_n (per axis, small angles: s³ + 2ζω_n s² + ω_n² s + ω_i ω_n² ).
+  c.control_law.integral_ratio =
+      s.getDouble("controller.gains.integral") / c.control_law.natural_frequency;
+  if (c.control_law.integral_ratio >= 2.0 * c.control_law.damping)
+    fail(s, "controller.gains.integral",
+         "must be below 2 damping natural_frequency (Routh stability of the attitude loop)");
+  c.control_law.max_torque_b = Vec3::Constant(max_torque);
+  c.control_law.max_rate = max_rate;
+  try {
+    c.control_law.validate();
+  } catch (const std::invalid_argument& e) {
+    fail(s, "controller.gains", e.what());
+  }
+
+  c.orbit.altitude_m = s.getDouble("orbit.altitude");
+  c.orbit.inclination_rad = s.getDouble("orbit.inclination_deg") * kRadPerDeg;
+  c.orbit.raan_rad = s.getDouble("orbit.raan_deg") * kRadPerDeg;
+  c.orbit.phase_rad = s.getDouble("orbit.phase_deg") * kRadPerDeg;
+  c.orbit.mu_m3_s2 = s.getDouble("orbit.mu");
+
+  c.command_timeout_s = s.getDouble("controller.command_timeout");
+  // Coasting is flagged after five missed star-tracker samples, and the gyro is stale after
+  // three missed samples (at the default rates 1 s and 30 ms).
+  c.star_tracker_stale_s = 5.0 * c.star_tracker.periodSeconds();
+  c.gyro_stale_s = 3.0 * c.gyro.periodSeconds();
+
+  const std::size_t n_commands = s.listSize("controller.schedule");
+  for (std::size_t i = 0; i < n_commands; ++i) c.schedule.push_back(scheduledCommand(s, i));
+  return c;
+}
+
+// ---- ControllerCore --------------------------------------------------------------------------
+
+ControllerCore::ControllerCore(const ControllerConfig& config)
+    : config_(config),
+      mekf_(config.mekf),
+      guidance_(config.guidance),
+      control_law_(config.control_law),
+      allocator_(config.allocation.wheels.empty() ? WheelAllocationParams{} : config.allocation),
+      rotor_momentum_(config.allocation.wheels.size(), 0.0),
+      wheel_speed_(config.allocation.wheels.size(), 0.0) {
+  // Torque available along an axis: the control law's per-axis limit scales the vector, so along
+  // unit ê it allows max/‖ê‖∞; the wheels allow maxTorqueAlong(ê).
+  const bool ideal = config.idealActuator();
+  const double per_axis = config.control_law.max_torque_b.minCoeff();
+  const WheelAllocator* allocator = &allocator_;
+  guidance_.setTorqueCapability([ideal, per_axis, allocator](const Vec3& axis_b) {
+    const double law = per_axis / axis_b.cwiseAbs().maxCoeff();
+    return ideal ? law : std::min(law, allocator->maxTorqueAlong(axis_b));
+  });
+}
+
+void ControllerCore::onGyro(const GyroSample& sample) {
+  if (sample.sim_utime <= last_gyro_utime_) return;
+  last_gyro_utime_ = sample.sim_utime;
+  if (sample.valid) last_gyro_rate_b_ = sample.omega_b;
+  mekf_.propagate(sample);
+}
+
+MeasurementOutcome ControllerCore::onStarTracker(const StarTrackerMeasurement& measurement) {
+  const MeasurementOutcome outcome = mekf_.update(measurement);
+  if (outcome == MeasurementOutcome::kAccepted || outcome == MeasurementOutcome::kInitialised ||
+      outcome == MeasurementOutcome::kReinitialised) {
+    last_star_update_utime_ = std::max(last_star_update_utime_, measurement.exposure_sim_utime);
+  }
+  return outcome;
+}
+
+void ControllerCore::onTruth(SimMicros sim_utime, const Quaternion& q_ib, const Vec3& omega_b) {
+  truth_.setTruth(sim_utime, q_ib, omega_b);
+  have_truth_ = true;
+}
+
+void ControllerCore::command(const GuidanceCommand& command) { pending_.push_back(command); }
+
+bool ControllerCore::estimatorInitialised() const {
+  if (config_.estimator == EstimatorKind::kTruth) return have_truth_;
+  return mekf_.estimate().state != EstimatorState::kUninitialised;
+}
+
+AttitudeEstimate ControllerCore::currentEstimate() const {
+  if (config_.estimator == EstimatorKind::kTruth) return truth_.estimate();
+  AttitudeEstimate e = mekf_.estimate();
+  if (e.state == EstimatorState::kUninitialised) {
+    // No attitude yet: the rate is still known from the gyro (detumble works on it alone).
+    e.omega_b = last_gyro_rate_b_ - config_.mekf.initial_bias_b;
+    e.sim_utime = last_gyro_utime_;
+  }
+  return e;
+}
+
+bool ControllerCore::apply(const GuidanceCommand& c, SimMicros t_c, const AttitudeEstimate& e) {
+  const double t_s = microsToSeconds(t_c);
+  const bool have_attitude = estimatorInitialised();
+  if (c.verb == "idle") {
+    guidance_.commandIdle();
+  } else if (c.verb == "detumble") {
+    guidance_.commandDetumble(t_s);
+  } else if (c.verb == "hold") {
+    if (c.q_ib) {
+      guidance_.commandHold(*c.q_ib);
+    } else {
+      if (!have_attitude) return false;
+      guidance_.commandHold(e.q_ib);
+    }
+  } else if (c.verb == "slew") {
+    if (!have_attitude) return false;
+    guidance_.commandSlew(t_s, *c.q_ib, e.q_ib);
+  } else if (c.verb == "track") {
+    if (c.reference == "nadir") {
+      guidance_.commandTrackNadir(config_.orbit);
+    } else {
+      if (!have_attitude) return false;
+      guidance_.commandTrackSpin(t_s, c.axis_i, c.rate_rad_s, e.q_ib);
+    }
+  } else {
+    ++rejected_commands_;
+  }
+  return true;
+}
+
+void ControllerCore::updateWheelSpeeds(const Vec3& omega_b) {
+  for (std::size_t k = 0; k < wheel_speed_.size(); ++k) {
+    const WheelSpec& w = config_.allocation.wheels[k];
+    wheel_speed_[k] = rotor_momentum_[k] / w.inertia - w.axis_b.dot(omega_b);
+  }
+}
+
+ControlStepOutput ControllerCore::step(SimMicros t_c) {
+  ControlStepOutput out;
+  out.sim_utime = t_c;
+  const double dt_s = config_.control.periodSeconds();
+
+  // A silent gyro: coast the MEKF on the last measured rate up to t_c (an invalid sample makes
+  // the filter bridge the interval with that rate, mekf.hpp).
+  if (config_.estimator == EstimatorKind::kMekf && last_gyro_utime_ >= 0 &&
+      microsToSeconds(t_c - last_gyro_utime_) > config_.gyro_stale_s) {
+    GyroSample bridge;
+    bridge.sim_utime = t_c;
+    bridge.dt_s = microsToSeconds(t_c - last_gyro_utime_);
+    bridge.omega_b = last_gyro_rate_b_;
+    bridge.delta_theta_b = last_gyro_rate_b_ * bridge.dt_s;
+    bridge.valid = false;
+    mekf_.propagate(bridge);
+    last_gyro_utime_ = t_c;
+    out.coasting = true;
+    out.note = "gyro stale: coasting on the last rate";
+  }
+
+  AttitudeEstimate estimate = currentEstimate();
+
+  // Scheduled commands due by t_c. A controller that starts mid-run (restart) takes only the
+  // last one due, which is the mode the run is in.
+  if (first_step_) {
+    std::size_t last_due = config_.schedule.size();
+    while (next_scheduled_ < config_.schedule.size() &&
+           config_.schedule[next_scheduled_].at_sim_utime <= t_c) {
+      last_due = next_scheduled_++;
+    }
+    if (last_due < config_.schedule.size()) pending_.push_front(config_.schedule[last_due]);
+    first_step_ = false;
+  } else {
+    std::deque<GuidanceCommand> due;
+    while (next_scheduled_ < config_.schedule.size() &&
+           config_.schedule[next_scheduled_].at_sim_utime <= t_c) {
+      due.push_back(config_.schedule[next_scheduled_++]);
+    }
+    // Scheduled commands come before live ones that are still waiting for an estimate.
+    pending_.insert(pending_.begin(), due.begin(), due.end());
+  }
+  while (!pending_.empty()) {
+    if (!apply(pending_.front(), t_c, estimate)) break;  // needs an attitude: wait for it
+    pending_.pop_front();
+  }
+
+  out.estimator_initialised = estimatorInitialised();
+  AttitudeReference reference = guidance_.update(microsToSeconds(t_c), estimate);
+  if (!out.estimator_initialised && reference.attitude_controlled) {
+    // An attitude mode without an attitude (e.g. right after a restart): damp the rate only
+    // until the first star-tracker measurement initialises the filter.
+    reference.attitude_controlled = false;
+    reference.mode = GuidanceMode::kDetumble;
+    reference.omega_b.setZero();
+    reference.alpha_b.setZero();
+    out.note = "no attitude yet: rate damping until the first star-tracker measurement";
+  }
+
+  if (config_.estimator == EstimatorKind::kMekf && out.estimator_initialised &&
+      microsToSeconds(t_c - last_star_update_utime_) > config_.star_tracker_stale_s) {
+    out.coasting = true;
+    if (out.note.empty()) out.note = "star tracker stale: estimator coasting on the gyro";
+  }
+
+  updateWheelSpeeds(estimate.omega_b);
+  const Eigen::VectorXd wheel_speed =
+      Eigen::Map<const Eigen::VectorXd>(wheel_speed_.data(), static_cast<Eigen::Index>(wheel_speed_.size()));
+  Vec3 h_wheels_b = Vec3::Zero();
+  if (!config_.idealActuator()) h_wheels_b = allocator_.wheelMomentum_b(wheel_speed);
+
+  out.control = control_law_.compute(reference, estimate.q_ib, estimate.omega_b, h_wheels_b, dt_s);
+  out.torque_b = out.control.torque_b;
+  if (!config_.idealActuator()) {
+    const WheelAllocation allocation = allocator_.allocate(out.control.torque_b, wheel_speed, dt_s);
+    out.wheel_torque = allocation.wheel_torque;
+    out.momentum = allocator_.momentum(wheel_speed);
+    // Dead reckoning of the rotors' absolute momentum over the hold interval (ġ_k = τ_k).
+    for (std::size_t k = 0; k < rotor_momentum_.size(); ++k) {
+      const double limit = config_.allocation.wheels[k].max_torque;
+      rotor_momentum_[k] +=
+          std::clamp(out.wheel_torque[static_cast<Eigen::Index>(k)], -limit, limit) * dt_s;
+    }
+    if (out.momentum.near_saturation && out.note.empty()) out.note = "wheels near saturation";
+  }
+
+  out.reference = reference;
+  out.estimate = estimate;
+  out.estimate.sim_utime = t_c;
+  if (out.coasting && out.estimate.state == EstimatorState::kTracking)
+    out.estimate.state = EstimatorState::kConverging;  // flagged: not tracking on fresh data
+  out.rejected_measurements = mekf_.counters().rejected_outliers;
+  return out;
+}
+
+// ---- messages <-> structs --------------------------------------------------------------------
+
+std::string gyroSampleFromMessage(const gyro_t& msg, GyroSample& out) {
+  std::string why = firstInvalidField(msg);
+  if (!why.empty()) return why;
+  if (msg.header.sim_utime < 0) return "header.sim_utime negative";
+  if (msg.valid && !(msg.interval_s > 0.0)) return "interval_s must be > 0 for a valid sample";
+  if (msg.interval_s < 0.0) return "interval_s negative";
+  out.sim_utime = msg.header.sim_utime;
+  out.dt_s = msg.interval_s;
+  out.delta_theta_b = Vec3(msg.delta_theta_b[0], msg.delta_theta_b[1], msg.delta_theta_b[2]);
+  out.omega_b = Vec3(msg.omega_b[0], msg.omega_b[1], msg.omega_b[2]);
+  out.valid = msg.valid;
+  return "";
+}
+
+std::string starTrackerFromMessage(const star_tracker_t& msg, StarTrackerMeasurement& out) {
+  std::string why = firstInvalidField(msg);
+  if (!why.empty()) return why;
+  if (msg.exposure_sim_utime < 0 || msg.exposure_sim_utime > msg.header.sim_utime)
+    return "exposure_sim_utime outside [0, header.sim_utime]";
+  if (msg.valid) {
+    if (!unitQuaternion(msg.q_ib)) return "q_ib not a unit quaternion";
+    if (!(msg.sigma_cross_rad > 0.0) || !(msg.sigma_roll_rad > 0.0))
+      return "sigma_cross_rad and sigma_roll_rad must be > 0";
+  }
+  out.exposure_sim_utime = msg.exposure_sim_utime;
+  out.q_ib = msg.valid ? Quaternion::fromArray(msg.q_ib).normalized() : Quaternion::identity();
+  out.sigma_cross_rad = msg.sigma_cross_rad;
+  out.sigma_roll_rad = msg.sigma_roll_rad;
+  out.valid = msg.valid;
+  return "";
+}
+
+std::string truthFromMessage(const attitude_truth_t& msg, Quaternion& q_ib, Vec3& omega_b) {
+  std::string why = firstInvalidField(msg);
+  if (!why.empty()) return why;
+  if (!unitQuaternion(msg.q_ib)) return "q_ib not a unit quaternion";
+  q_ib = Quaternion::fromArray(msg.q_ib).normalized();
+  omega_b = Vec3(msg.omega_b[0], msg.omega_b[1], msg.omega_b[2]);
+  return "";
+}
+
+std::string guidanceCommandFromMessage(const sim_command_t& msg, SimMicros now_sim_utime,
+                                       GuidanceCommand& out) {
+  std::string why = firstInvalidField(msg);
+  if (!why.empty()) return why;
+  GuidanceCommand c;
+  c.at_sim_utime = now_sim_utime;
+  c.verb = msg.verb;
+  if (c.verb == "slew" || (c.verb == "hold" && !(msg.q_ib[0] == 0.0 && msg.q_ib[1] == 0.0 &&
+                                                 msg.q_ib[2] == 0.0 && msg.q_ib[3] == 0.0))) {
+    // hold with an all-zero q_ib means "hold the current attitude".
+    if (!unitQuaternion(msg.q_ib)) return "q_ib not a unit quaternion";
+    c.q_ib = Quaternion::fromArray(msg.q_ib).normalized();
+  }
+  c.reference = msg.reference;
+  c.axis_i = Vec3(msg.axis_i[0], msg.axis_i[1], msg.axis_i[2]);
+  c.rate_rad_s = msg.rate_rad_s;
+  why = c.problem();
+  if (!why.empty()) return why;
+  out = c;
+  return "";
+}
+
+actuator_command_t actuatorCommandToMessage(const ControlStepOutput& out) {
+  actuator_command_t msg{};
+  msg.header.sim_utime = out.sim_utime;
+  for (int i = 0; i < 3; ++i) msg.torque_b[i] = out.torque_b[i];
+  msg.num_wheels = static_cast<std::int8_t>(out.wheel_torque.size());
+  msg.wheel_torque.assign(out.wheel_torque.data(), out.wheel_torque.data() + out.wheel_torque.size());
+  msg.valid_from_sim_utime = out.sim_utime;
+  return msg;
+}
+
+attitude_estimate_t estimateToMessage(const ControlStepOutput& out) {
+  attitude_estimate_t msg{};
+  msg.header.sim_utime = out.sim_utime;
+  const AttitudeEstimate& e = out.estimate;
+  e.q_ib.canonical().toArray(msg.q_ib);
+  for (int i = 0; i < 3; ++i) {
+    msg.omega_b[i] = e.omega_b[i];
+    msg.gyro_bias_b[i] = e.gyro_bias_b[i];
+    msg.sigma_att_rad[i] = e.sigma_att_rad[i];
+    msg.sigma_bias[i] = e.sigma_bias[i];
+  }
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) msg.covariance[6 * r + c] = e.covariance(r, c);
+  msg.state = static_cast<std::int8_t>(e.state);
+  msg.rejected_measurements = static_cast<std::int32_t>(out.rejected_measurements);
+  return msg;
+}
+
+attitude_reference_t referenceToMessage(const ControlStepOutput& out) {
+  attitude_reference_t msg{};
+  msg.header.sim_utime = out.sim_utime;
+  const AttitudeReference& r = out.reference;
+  msg.mode = static_cast<std::int8_t>(r.mode);
+  r.q_ib.canonical().toArray(msg.q_ib);
+  for (int i = 0; i < 3; ++i) {
+    msg.omega_b[i] = r.omega_b[i];
+    msg.alpha_b[i] = r.alpha_b[i];
+  }
+  msg.att_error_rad = r.att_error_rad;
+  msg.rate_error_rad_s = r.rate_error_rad_s;
+  return msg;
+}
+
+// ---- LockstepInputQueue ----------------------------------------------------------------------
+
+LockstepInputQueue::LockstepInputQueue(const ControllerConfig& config) : config_(config) {}
+
+void LockstepInputQueue::noteSeen(SimMicros t) {
+  if (first_seen_ < 0 || t < first_seen_) first_seen_ = t;
+}
+
+void LockstepInputQueue::addGyro(SimMicros t, const GyroSample& sample, bool usable) {
+  noteSeen(t);
+  last_gyro_ = std::max(last_gyro_, t);
+  Entry e;
+  e.usable = usable;
+  e.gyro = sample;
+  gyro_.emplace(t, e);
+}
+
+void LockstepInputQueue::addStarTracker(SimMicros t, const StarTrackerMeasurement& m,
+                                        bool usable) {
+  noteSeen(t);
+  last_star_ = std::max(last_star_, usable ? m.exposure_sim_utime : t - config_.star_tracker_latency_us);
+  Entry e;
+  e.usable = usable;
+  e.star = m;
+  star_.emplace(t, e);
+}
+
+void LockstepInputQueue::addTruth(SimMicros t, const Quaternion& q_ib, const Vec3& omega_b,
+                                  bool usable) {
+  noteSeen(t);
+  last_truth_ = std::max(last_truth_, t);
+  Entry e;
+  e.usable = usable;
+  e.q_ib = q_ib;
+  e.omega_b = omega_b;
+  truth_.emplace(t, e);
+}
+
+SimMicros LockstepInputQueue::firstControlInstant() const {
+  return first_seen_ < 0 ? 0 : config_.control.nextAtOrAfter(first_seen_);
+}
+
+std::vector<std::string> LockstepInputQueue::missingBy(SimMicros t_c) const {
+  std::vector<std::string> missing;
+  if (first_seen_ < 0) {
+    missing = {"GYRO", "STAR_TRACKER"};
+    if (config_.estimator == EstimatorKind::kTruth) missing.push_back("ATT_TRUTH");
+    return missing;
+  }
+  const SimMicros gyro_due = config_.gyro.lastAtOrBefore(t_c);
+  if (gyro_due >= first_seen_ && last_gyro_ < gyro_due) missing.push_back("GYRO");
+  // t_c is a truth instant, so the sample exposed at e is published by t_c iff e + latency <= t_c.
+  const SimMicros latest_exposure_time = t_c - config_.star_tracker_latency_us;
+  if (latest_exposure_time >= 0) {
+    const SimMicros star_due = config_.star_tracker.lastAtOrBefore(latest_exposure_time);
+    if (star_due + config_.star_tracker_latency_us >= first_seen_ && last_star_ < star_due)
+      missing.push_back("STAR_TRACKER");
+  }
+  if (config_.estimator == EstimatorKind::kTruth && last_truth_ < t_c) missing.push_back("ATT_TRUTH");
+  return missing;
+}
+
+void LockstepInputQueue::deliverUpTo(SimMicros t_c, ControllerCore& core) {
+  // Merge by sim time; at equal times truth first (it is the source the sensors sampled), then
+  // GYRO, then STAR_TRACKER (protocol.md).
+  while (true) {
+    const SimMicros tg = gyro_.empty() ? INT64_MAX : gyro_.begin()->first;
+    const SimMicros ts = star_.empty() ? INT64_MAX : star_.begin()->first;
+    const SimMicros tt = truth_.empty() ? INT64_MAX : truth_.begin()->first;
+    const SimMicros t = std::min({tg, ts, tt});
+    if (t == INT64_MAX || t > t_c) return;
+    if (tt == t) {
+      const Entry e = truth_.begin()->second;
+      truth_.erase(truth_.begin());
+      if (e.usable) core.onTruth(t, e.q_ib, e.omega_b);
+    } else if (tg == t) {
+      const Entry e = gyro_.begin()->second;
+      gyro_.erase(gyro_.begin());
+      if (e.usable) core.onGyro(e.gyro);
+    } else {
+      const Entry e = star_.begin()->second;
+      star_.erase(star_.begin());
+      if (e.usable) core.onStarTracker(e.star);
+    }
+  }
+}
+
+}  // namespace attsim

@@ -1,0 +1,186 @@
+// attsim-controller without LCM: scenario -> model parameters and schedule, the per-control-instant
+// logic shared by the process (controller_main.cpp) and the in-process runner
+// (tools/in_process/), and the message <-> model struct mapping with validation.
+//
+// Timing (notes/protocol.md): the controller acts at every control instant t_c = k T_ctrl. Before
+// acting it consumes, in simulation-time order (ties: GYRO before STAR_TRACKER), every input with
+// header.sim_utime <= t_c; ControllerCore does not order inputs itself, its callers do
+// (LockstepInputQueue below for the process, the runner's loop for the in-process run).
+//
+// Wheel speeds: the controller does not subscribe ATT_TRUTH (DESIGN.md §1), so it dead-reckons
+// each rotor's absolute axial momentum g_k from its own commanded (torque-limited) motor torques,
+// ġ_k = τ_k (rigid_body_model.hpp), and gets the relative speed Ω_k = g_k / Jw_k - a_k·ω̂. This is
+// exact without friction and speed clipping; a restarted controller starts again from g = 0.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "attsim/actuator_command_t.hpp"
+#include "attsim/attitude_estimate_t.hpp"
+#include "attsim/attitude_reference_t.hpp"
+#include "attsim/attitude_truth_t.hpp"
+#include "attsim/gyro_t.hpp"
+#include "attsim/sim_command_t.hpp"
+#include "attsim/star_tracker_t.hpp"
+#include "controller/control_law.hpp"
+#include "controller/guidance.hpp"
+#include "controller/mekf.hpp"
+#include "controller/truth_estimator.hpp"
+#include "controller/wheel_allocation.hpp"
+#include "core/scenario.hpp"
+#include "core/sim_time.hpp"
+
+namespace attsim {
+
+enum class EstimatorKind { kMekf, kTruth };
+
+// One guidance command, from controller.schedule or from SIM_COMMAND.
+struct GuidanceCommand {
+  SimMicros at_sim_utime = 0;            // [µs] when it takes effect (schedule `at`)
+  std::string verb;                      // idle | detumble | hold | slew | track
+  std::optional<Quaternion> q_ib;        // [-] target (slew: required; hold: optional)
+  std::string reference;                 // track: nadir | spin
+  Vec3 axis_i = Vec3::UnitZ();           // [-] track spin: unit axis, inertial
+  double rate_rad_s = 0.0;               // [rad/s] track spin rate
+  // Empty when the command is well formed, else what is wrong with it.
+  std::string problem() const;
+};
+
+struct ControllerConfig {
+  RateSchedule control;       // controller.rate_hz
+  RateSchedule gyro;          // sensors.gyro.rate_hz
+  RateSchedule star_tracker;  // sensors.star_tracker.rate_hz
+  RateSchedule truth;         // run.truth_rate_hz
+  SimMicros star_tracker_latency_us = 0;  // [µs] sensors.star_tracker.latency
+  EstimatorKind estimator = EstimatorKind::kMekf;
+  MekfParams mekf;
+  GuidanceParams guidance;
+  ControlLawParams control_law;
+  WheelAllocationParams allocation;  // wheels empty: ideal body-torque actuator (num_wheels 0)
+  CircularOrbit orbit;               // for nadir tracking
+  std::vector<GuidanceCommand> schedule;  // time order
+  double command_timeout_s = 0.5;         // [s] controller.command_timeout (dynamics' watchdog)
+  // [s] no accepted star-tracker update for this long: the estimate is flagged as coasting.
+  double star_tracker_stale_s = 1.0;
+  // [s] no gyro sample for this long: the MEKF is propagated on the last rate to t_c.
+  double gyro_stale_s = 0.05;
+  bool idealActuator() const { return allocation.wheels.empty(); }
+};
+
+// Throws ScenarioError naming the key and the file.
+ControllerConfig controllerConfigFromScenario(const Scenario& scenario);
+
+// What the controller publishes at one control instant (model side of the three messages).
+struct ControlStepOutput {
+  SimMicros sim_utime = 0;
+  AttitudeEstimate estimate;
+  bool estimator_initialised = false;
+  bool coasting = false;  // stale star tracker or gyro: the estimate is propagated on the last rate
+  std::int64_t rejected_measurements = 0;
+  AttitudeReference reference;
+  ControlOutput control;
+  Vec3 torque_b = Vec3::Zero();          // [N m] commanded body torque
+  Eigen::VectorXd wheel_torque;          // [N m] per wheel (size 0: ideal actuator)
+  MomentumReport momentum;               // from the dead-reckoned wheel speeds
+  std::string note;                      // for the heartbeat ("" when nominal)
+};
+
+class ControllerCore {
+ public:
+  explicit ControllerCore(const ControllerConfig& config);
+
+  // Inputs, in simulation-time order (callers order them; see header comment).
+  void onGyro(const GyroSample& sample);
+  MeasurementOutcome onStarTracker(const StarTrackerMeasurement& measurement);
+  void onTruth(SimMicros sim_utime, const Quaternion& q_ib, const Vec3& omega_b);
+  // A live command (SIM_COMMAND): applied at the next control instant.
+  void command(const GuidanceCommand& command);
+
+  // Acts at control instant t_c (must be a control instant, increasing).
+  ControlStepOutput step(SimMicros t_c);
+
+  const ControllerConfig& config() const { return config_; }
+  const Mekf& mekf() const { return mekf_; }
+  const std::vector<double>& wheelSpeedEstimate() const { return wheel_speed_; }
+  std::int64_t rejectedCommands() const { return rejected_commands_; }
+
+ private:
+  bool estimatorInitialised() const;
+  AttitudeEstimate currentEstimate() const;
+  // Applies a command now; false if it needs an attitude estimate that does not exist yet.
+  bool apply(const GuidanceCommand& command, SimMicros t_c, const AttitudeEstimate& estimate);
+  void updateWheelSpeeds(const Vec3& omega_b);
+
+  ControllerConfig config_;
+  Mekf mekf_;
+  TruthEstimator truth_;
+  bool have_truth_ = false;
+  Guidance guidance_;
+  QuaternionFeedbackControl control_law_;
+  WheelAllocator allocator_;
+  std::size_t next_scheduled_ = 0;
+  bool first_step_ = true;
+  std::deque<GuidanceCommand> pending_;  // waiting for the next control instant or an estimate
+  std::vector<double> rotor_momentum_;   // [N m s] g_k, dead-reckoned
+  std::vector<double> wheel_speed_;      // [rad/s] Ω_k relative to the body, from g_k and ω̂
+  SimMicros last_gyro_utime_ = -1;
+  SimMicros last_star_update_utime_ = -1;  // exposure time of the last accepted measurement
+  Vec3 last_gyro_rate_b_ = Vec3::Zero();
+  std::int64_t rejected_commands_ = 0;
+};
+
+// ---- messages <-> model structs ------------------------------------------------------------
+// Each from*Message returns "" and fills `out` when the message may be used, else the reason
+// (the caller counts it with node.countRejected(channel, why) and does not apply it).
+std::string gyroSampleFromMessage(const gyro_t& msg, GyroSample& out);
+std::string starTrackerFromMessage(const star_tracker_t& msg, StarTrackerMeasurement& out);
+std::string truthFromMessage(const attitude_truth_t& msg, Quaternion& q_ib, Vec3& omega_b);
+std::string guidanceCommandFromMessage(const sim_command_t& msg, SimMicros now_sim_utime,
+                                       GuidanceCommand& out);
+
+actuator_command_t actuatorCommandToMessage(const ControlStepOutput& out);
+attitude_estimate_t estimateToMessage(const ControlStepOutput& out);
+attitude_reference_t referenceToMessage(const ControlStepOutput& out);
+
+// ---- lockstep input bookkeeping --------------------------------------------------------------
+// Holds received GYRO / STAR_TRACKER / ATT_TRUTH samples and says when every input due by a
+// control instant t_c has arrived (protocol.md): gyro instants <= t_c, star-tracker samples whose
+// publication instant (first truth instant >= exposure + latency) is <= t_c, truth at t_c when
+// the truth estimator is used. Inputs at or before `start` (a restart joining a running
+// simulation) are not owed.
+class LockstepInputQueue {
+ public:
+  explicit LockstepInputQueue(const ControllerConfig& config);
+  void addGyro(SimMicros sim_utime, const GyroSample& sample, bool usable);
+  void addStarTracker(SimMicros sim_utime, const StarTrackerMeasurement& m, bool usable);
+  void addTruth(SimMicros sim_utime, const Quaternion& q_ib, const Vec3& omega_b, bool usable);
+  // First simulation time seen on any input (-1 before any).
+  SimMicros firstSeen() const { return first_seen_; }
+  // The first control instant this controller acts at (>= first input seen).
+  SimMicros firstControlInstant() const;
+  // Names of the channels (GYRO, STAR_TRACKER, ATT_TRUTH) whose due message by t_c is missing.
+  std::vector<std::string> missingBy(SimMicros t_c) const;
+  // Feeds every held input with sim_utime <= t_c to core, in time order, ties GYRO first.
+  void deliverUpTo(SimMicros t_c, ControllerCore& core);
+
+ private:
+  struct Entry {
+    bool usable = false;  // false: arrived (it counts as received) but rejected for content
+    GyroSample gyro;
+    StarTrackerMeasurement star;
+    Quaternion q_ib;
+    Vec3 omega_b = Vec3::Zero();
+  };
+  void noteSeen(SimMicros t);
+  ControllerConfig config_;
+  SimMicros first_seen_ = -1;
+  SimMicros last_gyro_ = -1, last_star_ = -1, last_truth_ = -1;
+  std::multimap<SimMicros, Entry> gyro_, star_, truth_;
+};
+
+}  // namespace attsim
