@@ -1,0 +1,214 @@
+// attsim-star-tracker: the star tracker process. ATT_TRUTH in, STAR_TRACKER out, on simulation
+// time (/work/notes/protocol.md): it exposes at every k * T_st from the truth at that instant
+// (q_ib, omega_b, position_i; the Sun direction is sensors.star_tracker.sun_direction_i) and
+// publishes the sample at the first truth instant >= exposure + latency, carrying
+// exposure_sim_utime. Every scheduled sample is published; valid = false with a status when there
+// is no measurement (sensors/sensor_messages.hpp).
+//
+// --clock lockstep: truth delivered strictly in order (Delivery::InOrder), lost datagrams
+//   re-requested; the output depends only on the scenario and run.seed (deterministic).
+// --clock realtime: the newest truth (Delivery::Latest); when no truth arrives for more than
+//   3 truth periods of wall time, the due samples are published invalid (STATUS_TRUTH_INVALID,
+//   "truth stale or not finite").
+// Truth that fails its checks is counted (heartbeat `rejected`), logged rate-limited, never used;
+// an exposure at its instant is published invalid (STATUS_TRUTH_INVALID).
+#include <CLI/CLI.hpp>
+#include <cstdint>
+#include <exception>
+#include <iostream>
+#include <spdlog/spdlog.h>
+#include <stdexcept>
+#include <string>
+
+#include "attsim/attitude_truth_t.hpp"
+#include "attsim/heartbeat_t.hpp"
+#include "attsim/star_tracker_t.hpp"
+#include "core/cli.hpp"
+#include "core/clock.hpp"
+#include "core/lcm_node.hpp"
+#include "core/scenario.hpp"
+#include "core/sim_time.hpp"
+#include "sensors/sensor_messages.hpp"
+#include "sensors/sensor_scenario.hpp"
+
+namespace attsim {
+namespace {
+
+constexpr const char* kProcess = "attsim-star-tracker";
+constexpr const char* kTruthChannel = "ATT_TRUTH";
+constexpr const char* kTrackerChannel = "STAR_TRACKER";
+// [-] realtime: truth is stale after this many truth periods of wall time without one (protocol).
+constexpr double kStaleTruthPeriods = 3.0;
+// [s] lockstep: silence on ATT_TRUTH after which the last message may have been lost (a lost LAST
+// message shows no gap), so we ask for anything after it; then every kResendRetryS, slowing to
+// kResendIdleS once the silence is long (a run that is over, or stalled elsewhere).
+constexpr double kResendAfterS = 0.005;
+constexpr double kResendRetryS = 0.020;
+constexpr double kResendIdleS = 1.0;
+constexpr double kStalledAfterS = 1.0;  // [s] lockstep silence reported as STALLED in the heartbeat
+constexpr double kWatchPeriodS = 0.005;  // [s] wall-clock period of the stale/resend watch
+
+struct Config {
+  StarTrackerParams tracker;
+  Vec3 sun_direction_i = Vec3::UnitX();
+  RateSchedule truth;
+  ClockMode clock = ClockMode::Lockstep;
+  std::uint64_t seed = 1;
+  std::string lcm_url;
+  std::string prefix;
+};
+
+Config loadConfig(const NodeOptions& options) {
+  const Scenario scenario = Scenario::load(options.scenario_file, options.sets);
+  Config config;
+  config.tracker = starTrackerParamsFromScenario(scenario);
+  config.sun_direction_i = sunDirectionFromScenario(scenario);
+  const std::string source = scenario.sourceName();
+  try {
+    config.truth = RateSchedule::fromHz(scenario.getDouble("run.truth_rate_hz"), "run.truth_rate_hz");
+    requireMultipleOfTruthPeriod(
+        RateSchedule::fromHz(config.tracker.rate_hz, "sensors.star_tracker.rate_hz"), config.truth,
+        "sensors.star_tracker.rate_hz");
+  } catch (const std::invalid_argument& error) {
+    throw ScenarioError(source + ": " + error.what());
+  }
+  if (!config.sun_direction_i.allFinite()) {
+    throw ScenarioError(source + ": sensors.star_tracker.sun_direction_i: must be a non-zero vector");
+  }
+  try {
+    config.clock = parseClockMode(options.clock.empty() ? scenario.getString("run.clock")
+                                                        : options.clock);
+  } catch (const std::invalid_argument& error) {
+    throw ScenarioError(source + ": run.clock: " + error.what());
+  }
+  const std::int64_t seed = scenario.getInt("run.seed");
+  if (seed < 0) throw ScenarioError(source + ": run.seed: must be >= 0");
+  config.seed = static_cast<std::uint64_t>(seed);
+  config.lcm_url = options.lcm_url.empty() ? scenario.getString("run.lcm_url") : options.lcm_url;
+  config.prefix = options.prefix.empty() ? scenario.getString("run.prefix") : options.prefix;
+  return config;
+}
+
+int run(const NodeOptions& options) {
+  Config config;
+  try {
+    config = loadConfig(options);
+  } catch (const ScenarioError& error) {
+    std::cerr << kProcess << ": " << error.what() << std::endl;
+    return kConfigErrorExitCode;
+  }
+  NodeOptions node_options = options;
+  node_options.lcm_url = config.lcm_url;
+  node_options.prefix = config.prefix;
+  LcmNode node(node_options, kProcess);
+  node.setMainOutput(kTrackerChannel, config.tracker.rate_hz);
+
+  StarTrackerSampler sampler(config.tracker, config.seed, config.truth, config.sun_direction_i);
+  const bool lockstep = config.clock == ClockMode::Lockstep;
+  const double stale_after_s = kStaleTruthPeriods * config.truth.periodSeconds();
+
+  bool have_truth = false;
+  double last_truth_wall_s = 0.0;  // [s] monotonic arrival of the last truth message
+  SimMicros last_truth_sim = 0;    // [us] newest truth instant seen
+  double last_request_s = 0.0;     // [s] monotonic time of the last lockstep resend request
+  bool stalled = false;            // heartbeat says STALLED (lockstep wait or stale truth)
+
+  auto publishAll = [&](const std::vector<star_tracker_t>& samples) {
+    for (const star_tracker_t& sample : samples) node.publish(kTrackerChannel, sample);
+  };
+  auto setRunning = [&] {
+    if (stalled) {
+      stalled = false;
+      if (!lockstep) spdlog::info("ATT_TRUTH is back at sim t = {:.3f} s", microsToSeconds(last_truth_sim));
+      node.setState(heartbeat_t::STATE_RUNNING, std::string(toString(config.clock)));
+    }
+  };
+
+  SubscribeOptions subscribe;
+  subscribe.delivery = lockstep ? Delivery::InOrder : Delivery::Latest;
+  // Lockstep: every truth message is owed from seq 0 (publisher ids are --instance numbers, not
+  // start times, so "started after us" cannot be told from them).
+  subscribe.owed_from_seq0 = lockstep;
+  subscribe.newest_publisher_only = true;  // a restarted dynamics replaces the old stream
+  node.subscribe<attitude_truth_t>(
+      kTruthChannel,
+      [&](const attitude_truth_t& truth, const RxInfo& info) {
+        const SimMicros t = truth.header.sim_utime;
+        const std::string problem = truthProblem(truth, config.truth);
+        if (!problem.empty()) {
+          node.countRejected(info.channel, problem);
+          // A time that is not a truth instant places nothing: no sample can be attributed to it.
+          if (t < 0 || !config.truth.isInstant(t)) return;
+        }
+        have_truth = true;
+        last_truth_wall_s = monotonicNow();
+        if (t > last_truth_sim) last_truth_sim = t;
+        node.setSimUtime(last_truth_sim);
+        setRunning();
+        publishAll(sampler.onTruth(t, problem.empty() ? &truth : nullptr));
+      },
+      subscribe);
+
+  node.addTimer(kWatchPeriodS, [&] {
+    if (!have_truth) return;
+    const double now_s = monotonicNow();
+    const double silence_s = now_s - last_truth_wall_s;
+    if (lockstep) {
+      const double retry_s = silence_s > kStalledAfterS ? kResendIdleS : kResendRetryS;
+      if (silence_s > kResendAfterS && now_s - last_request_s >= retry_s) {
+        node.requestMissing(kTruthChannel);
+        last_request_s = now_s;
+      }
+      if (silence_s > kStalledAfterS && !stalled) {
+        stalled = true;
+        node.setState(heartbeat_t::STATE_STALLED,
+                      fmt::format("waiting for ATT_TRUTH after sim t = {:.3f} s",
+                                  microsToSeconds(last_truth_sim)));
+      }
+      return;
+    }
+    if (silence_s <= stale_after_s) return;
+    // Realtime: simulation time goes on with the wall clock; the samples due are invalid.
+    const SimMicros now_sim = last_truth_sim + secondsToMicros(silence_s);
+    if (!stalled) {
+      stalled = true;
+      spdlog::warn("ATT_TRUTH stale: none for {:.3f} s of wall time after sim t = {:.3f} s; "
+                   "publishing invalid STAR_TRACKER samples",
+                   silence_s, microsToSeconds(last_truth_sim));
+      node.setState(heartbeat_t::STATE_STALLED, "ATT_TRUTH stale");
+    }
+    publishAll(sampler.onStale(now_sim));
+  });
+
+  node.setState(heartbeat_t::STATE_RUNNING, std::string(toString(config.clock)));
+  spdlog::info("{} Hz, latency {} us, truth {} Hz, {} clock, seed {}", config.tracker.rate_hz,
+               config.tracker.latencyUtime(), 1.0 / config.truth.periodSeconds(),
+               toString(config.clock), config.seed);
+  node.spin();
+  return 0;
+}
+
+}  // namespace
+}  // namespace attsim
+
+int main(int argc, char** argv) {
+  CLI::App app("attsim-star-tracker: star tracker (ATT_TRUTH -> STAR_TRACKER on simulation time)");
+  attsim::NodeOptions options;
+  attsim::addNodeOptions(app, options);
+  std::int64_t instance = 1;
+  if (app.get_option_no_throw("--instance") == nullptr) {
+    // The launcher passes --instance N (1 + restarts); accepted here until the node takes it.
+    app.add_option("--instance", instance, "instance number (1 + restarts)")->check(CLI::PositiveNumber);
+  }
+  CLI11_PARSE(app, argc, argv);
+  try {
+    attsim::setupLogging(attsim::kProcess, options.log_level);
+    return attsim::run(options);
+  } catch (const attsim::NodeError& error) {
+    std::cerr << attsim::kProcess << ": " << error.what() << std::endl;
+    return 1;
+  } catch (const std::exception& error) {
+    std::cerr << attsim::kProcess << ": fatal: " << error.what() << std::endl;
+    return 1;
+  }
+}
