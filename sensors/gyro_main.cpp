@@ -89,14 +89,16 @@ int run(const NodeOptions& options) {
     std::cerr << kProcess << ": " << error.what() << std::endl;
     return kConfigErrorExitCode;
   }
-  NodeOptions node_options = options;
-  node_options.lcm_url = config.lcm_url;
-  node_options.prefix = config.prefix;
-  LcmNode node(node_options, kProcess);
+  NodeConfig node_config = nodeConfigFrom(options, kProcess);
+  node_config.lcm_url = config.lcm_url;
+  node_config.prefix = config.prefix;
+  const bool lockstep = config.clock == ClockMode::Lockstep;
+  // Lockstep payloads are deterministic, header.publisher_id included (protocol.md).
+  if (lockstep) node_config.publisher_id = options.instance;
+  LcmNode node(node_config);
   node.setMainOutput(kGyroChannel, config.gyro.rate_hz);
 
   GyroSampler sampler(config.gyro, config.seed, config.truth);
-  const bool lockstep = config.clock == ClockMode::Lockstep;
   const double stale_after_s = kStaleTruthPeriods * config.truth.periodSeconds();
 
   bool have_truth = false;
@@ -189,11 +191,6 @@ int main(int argc, char** argv) {
   CLI::App app("attsim-gyro: rate-integrating gyro (ATT_TRUTH -> GYRO on simulation time)");
   attsim::NodeOptions options;
   attsim::addNodeOptions(app, options);
-  std::int64_t instance = 1;
-  if (app.get_option_no_throw("--instance") == nullptr) {
-    // The launcher passes --instance N (1 + restarts); accepted here until the node takes it.
-    app.add_option("--instance", instance, "instance number (1 + restarts)")->check(CLI::PositiveNumber);
-  }
   CLI11_PARSE(app, argc, argv);
   try {
     attsim::setupLogging(attsim::kProcess, options.log_level);

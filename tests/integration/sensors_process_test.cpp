@@ -15,11 +15,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <functional>
 #include <limits>
 #include <map>
 #include <optional>
 #include <set>
+#include <iostream>
 #include <string>
 #include <vector>
 
@@ -30,6 +32,7 @@
 #include "core/allan.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
+#include "core/message_checks.hpp"
 #include "core/network_namespace.hpp"
 #include "core/quaternion.hpp"
 #include "core/scenario.hpp"
@@ -119,7 +122,8 @@ struct TruthProfile {
 // The driver node: truth out, sensor outputs and heartbeats in.
 class Bench {
  public:
-  Bench() : node_(makeConfig()) {
+  // publisher_id 1: as attsim-dynamics in lockstep (--instance 1), like every sensor.
+  explicit Bench(std::int64_t publisher_id = 1) : node_(makeConfig(publisher_id)) {
     SubscribeOptions in_order;
     in_order.delivery = Delivery::InOrder;
     in_order.owed_from_seq0 = true;
@@ -129,19 +133,33 @@ class Bench {
     node_.subscribe<star_tracker_t>(
         "STAR_TRACKER",
         [this](const star_tracker_t& msg, const RxInfo&) { tracker.push_back(msg); }, in_order);
-    node_.subscribe<heartbeat_t>("HEARTBEAT", [this](const heartbeat_t& msg, const RxInfo&) {
-      heartbeats[msg.process] = msg;
-    });
+    // HEARTBEAT raw, not through the node's sequencing: in lockstep every process publishes with
+    // publisher_id = --instance (1 here), so the node would take the gyro's and the tracker's
+    // heartbeats for one stream and drop one of them as duplicates.
+    node_.lcm().subscribeFunction(node_.channelName("HEARTBEAT"), &Bench::onHeartbeat, this);
   }
   LcmNode& node() { return node_; }
+  static void onHeartbeat(const lcm::ReceiveBuffer* rbuf, const std::string&, Bench* bench) {
+    heartbeat_t msg;
+    if (decodeChecked(rbuf->data, static_cast<int>(rbuf->data_size), msg).ok()) {
+      bench->heartbeats[msg.process] = msg;
+    }
+  }
 
   bool awaitRunning(const std::string& process) {
-    return node_.spinUntil(
+    const bool up = node_.spinUntil(
         [&] {
           auto found = heartbeats.find(process);
           return found != heartbeats.end() && found->second.state == heartbeat_t::STATE_RUNNING;
         },
         kStartTimeoutS);
+    if (!up) {
+      std::cerr << "no RUNNING heartbeat from " << process << "; heartbeats from:";
+      for (const auto& [name, hb] : heartbeats) std::cerr << " " << name << "(" << int(hb.state) << ")";
+      std::cerr << "; msgs_in " << node_.counters().msgs_in << " duplicates "
+                << node_.counters().duplicates << std::endl;
+    }
+    return up;
   }
 
   // Publishes truth at k * period for k = 0 .. last_index, never more than kFlowWindow ahead of the
@@ -204,8 +222,9 @@ class Bench {
   std::map<std::string, heartbeat_t> heartbeats;
 
  private:
-  static NodeConfig makeConfig() {
+  static NodeConfig makeConfig(std::int64_t publisher_id) {
     NodeConfig config;
+    config.publisher_id = publisher_id;
     config.process_name = "sensors-test-driver";
     config.lcm_url = kUrl;
     config.heartbeat_period_s = 0.0;
@@ -235,11 +254,10 @@ std::optional<int> terminate(ChildProcess& child, Bench& bench) {
   return child.poll();
 }
 
-// Payload bytes apart from header.utime and header.publisher_id (wall clock and process start).
+// Payload bytes apart from header.utime (wall clock at publish).
 template <class Msg>
 std::vector<std::uint8_t> comparableBytes(Msg msg) {
   msg.header.utime = 0;
-  msg.header.publisher_id = 0;
   std::vector<std::uint8_t> bytes(static_cast<std::size_t>(msg.getEncodedSize()));
   msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
   return bytes;
@@ -381,7 +399,9 @@ TEST(StarTrackerProcess, LatencyIsExactAndEveryScheduledSampleIsPublishedThrough
 }
 
 // Lockstep determinism: the same scenario and seed give the same GYRO and STAR_TRACKER payloads
-// (apart from header.utime and header.publisher_id) on two runs; another seed gives other ones.
+// (apart from header.utime; header.publisher_id is --instance) on two runs, the second with 5 % of
+// all datagrams dropped on input (nft, inside the test's namespace) so that truth, outputs and
+// resend requests are lost and recovered; another seed gives other payloads.
 TEST(SensorProcesses, SameSeedGivesIdenticalPayloadsAndAnotherSeedDiffers) {
   constexpr SimMicros kPeriod = 100'000;
   constexpr std::int64_t kLast = 600;  // 60 s at 10 Hz
@@ -389,6 +409,7 @@ TEST(SensorProcesses, SameSeedGivesIdenticalPayloadsAndAnotherSeedDiffers) {
   profile.omega_b = Vec3(0.001, -0.002, 0.0005);
   auto runOnce = [&](int seed, std::vector<std::vector<std::uint8_t>>* gyro_bytes,
                      std::vector<std::vector<std::uint8_t>>* tracker_bytes) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
     const std::vector<std::string> sets{"run.truth_rate_hz=10", "sensors.gyro.rate_hz=10",
                                         "sensors.star_tracker.rate_hz=5",
                                         "sensors.star_tracker.dropout_probability=0.3",
@@ -401,12 +422,28 @@ TEST(SensorProcesses, SameSeedGivesIdenticalPayloadsAndAnotherSeedDiffers) {
     ASSERT_TRUE(bench.runTruth(profile, kPeriod, kLast, kLast * kPeriod, kLast * kPeriod));
     ASSERT_EQ(terminate(gyro, bench), std::optional<int>(0));
     ASSERT_EQ(terminate(tracker, bench), std::optional<int>(0));
+    const NodeCounters& counters = bench.node().counters();
+    std::cout << "seed " << seed << ": driver saw " << counters.seq_gaps << " missing seqs, sent "
+              << counters.resend_requests_sent << " resend requests, resent "
+              << counters.resent_msgs << " truth messages, gave up " << counters.gaps_given_up
+              << " gaps\n";
+    EXPECT_EQ(counters.gaps_given_up, 0);
+    ASSERT_FALSE(bench.gyro.empty());
+    EXPECT_EQ(bench.gyro.front().header.publisher_id, 1);  // --instance default
     for (const gyro_t& msg : bench.gyro) gyro_bytes->push_back(comparableBytes(msg));
     for (const star_tracker_t& msg : bench.tracker) tracker_bytes->push_back(comparableBytes(msg));
   };
   std::vector<std::vector<std::uint8_t>> gyro_a, gyro_b, gyro_c, tracker_a, tracker_b, tracker_c;
   runOnce(11, &gyro_a, &tracker_a);
+  ASSERT_EQ(std::system("nft add table inet attsim_sensors_lossy && "
+                        "nft add chain inet attsim_sensors_lossy in "
+                        "'{ type filter hook input priority 0; }' && "
+                        "nft add rule inet attsim_sensors_lossy in udp dport 7667 "
+                        "numgen random mod 100 '<' 5 drop"),
+            0)
+      << "could not install the packet-loss rule";
   runOnce(11, &gyro_b, &tracker_b);
+  [[maybe_unused]] const int cleanup = std::system("nft delete table inet attsim_sensors_lossy");
   runOnce(12, &gyro_c, &tracker_c);
   ASSERT_EQ(gyro_a.size(), static_cast<std::size_t>(kLast + 1));
   ASSERT_EQ(tracker_a.size(), static_cast<std::size_t>(kLast / 2 + 1));
