@@ -30,3 +30,4 @@ add_test(NAME LcmNodeIntegration.ProgramsRefuseToRunOnTheHostNetwork
     $<TARGET_FILE:attsim_test_listener>)
 set_tests_properties(LcmNodeIntegration.ProgramsRefuseToRunOnTheHostNetwork PROPERTIES
   LABELS integration SKIP_RETURN_CODE 77)
+include(${CMAKE_CURRENT_SOURCE_DIR}/sensors_processes.cmake)  # attsim-gyro / attsim-star-tracker
