@@ -1,5 +1,11 @@
 # The `attsim` command. Each subcommand group is its own source file (tools/commands.hpp).
-add_executable(attsim attsim_main.cpp run_command.cpp log_commands.cpp)
+add_executable(attsim attsim_main.cpp run_command.cpp)
 target_include_directories(attsim PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(attsim PRIVATE ATTSIM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(attsim PRIVATE CLI11::CLI11 attsim_warnings)
+# log info / export / replay (owner: logger): a library, so tests can drive the same commands.
+add_library(attsim_log_commands STATIC log_commands.cpp log_replay.cpp)
+target_include_directories(attsim_log_commands PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(attsim_log_commands PUBLIC attsim_log CLI11::CLI11 PkgConfig::LCM
+  PRIVATE attsim_warnings)
+target_link_libraries(attsim PRIVATE attsim_log_commands)

@@ -1,0 +1,265 @@
+#include "logger/log_tools.hpp"
+
+#include <sys/stat.h>
+
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "attsim/scenario_t.hpp"
+#include "logger/log_event_format.hpp"
+#include "logger/log_file.hpp"
+#include "logger/message_flattening.hpp"
+#include "logger/sequence_tracker.hpp"
+
+namespace attsim::logger {
+namespace {
+
+std::string hexFingerprint(std::int64_t fingerprint) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "0x%016llx",
+                static_cast<unsigned long long>(fingerprint));
+  return buffer;
+}
+
+std::int64_t fileSize(const std::string& path) {
+  struct stat info {};
+  return ::stat(path.c_str(), &info) == 0 ? static_cast<std::int64_t>(info.st_size) : 0;
+}
+
+std::string formatSimSeconds(std::int64_t sim_utime) {
+  if (sim_utime < 0) return "-";
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.6f", static_cast<double>(sim_utime) * 1e-6);
+  return buffer;
+}
+
+}  // namespace
+
+LogSummary summarizeLog(const std::string& path) {
+  LogSummary summary;
+  LogFileReader reader(path);
+  summary.parts = reader.parts();
+  for (const auto& part : summary.parts) summary.file_bytes += fileSize(part);
+  std::map<std::string, ChannelSummary> channels;
+  std::map<std::string, std::set<std::int64_t>> publishers;
+  SequenceTracker tracker(/*owed_from_seq0=*/false);
+  LoggedEvent event;
+  while (reader.next(&event)) {
+    if (summary.events == 0) {
+      summary.first_utime = event.timestamp;
+      summary.first_channel = event.channel;
+    }
+    summary.last_utime = event.timestamp;
+    ++summary.events;
+    ChannelSummary& channel = channels[event.channel];
+    if (channel.count == 0) {
+      channel.channel = event.channel;
+      channel.first_utime = event.timestamp;
+      std::int64_t fingerprint = 0;
+      if (peekFingerprint(event.data.data(), event.data.size(), &fingerprint)) {
+        const std::string name = attsimTypeName(fingerprint);
+        channel.type_name = name.empty() ? "unknown " + hexFingerprint(fingerprint) : name;
+      } else {
+        channel.type_name = "unknown (payload < 8 bytes)";
+      }
+    }
+    ++channel.count;
+    channel.payload_bytes += static_cast<std::int64_t>(event.data.size());
+    channel.last_utime = event.timestamp;
+    PayloadHeader header;
+    if (!peekAttsimHeader(event.data.data(), event.data.size(), &header)) continue;
+    if (header.fingerprint == scenario_t::getHash() && summary.attsim_version.empty()) {
+      scenario_t scenario;
+      if (scenario.decode(event.data.data(), 0, static_cast<int>(event.data.size())) > 0) {
+        summary.attsim_version = scenario.attsim_version;
+      }
+    }
+    if (channel.first_sim_utime < 0) channel.first_sim_utime = header.sim_utime;
+    channel.last_sim_utime = header.sim_utime;
+    if (summary.first_sim_utime < 0 || header.sim_utime < summary.first_sim_utime) {
+      summary.first_sim_utime = header.sim_utime;
+    }
+    summary.last_sim_utime = std::max(summary.last_sim_utime, header.sim_utime);
+    publishers[event.channel].insert(header.publisher_id);
+    tracker.observe(event.channel, header.publisher_id, header.seq, header.sim_utime,
+                    isScheduledType(header.fingerprint));
+  }
+  summary.duration_s = static_cast<double>(summary.last_utime - summary.first_utime) * 1e-6;
+  for (const auto& [key, stream] : tracker.streams()) {
+    channels[key.first].seq_gaps += stream.missingNow();
+    channels[key.first].duplicates += stream.duplicates;
+  }
+  for (auto& [name, channel] : channels) {
+    channel.publishers = static_cast<std::int64_t>(publishers[name].size());
+    if (channel.count > 1 && channel.last_utime > channel.first_utime) {
+      channel.rate_hz = static_cast<double>(channel.count - 1) * 1e6 /
+                        static_cast<double>(channel.last_utime - channel.first_utime);
+    }
+    if (channel.count > 1 && channel.last_sim_utime > channel.first_sim_utime) {
+      channel.sim_rate_hz = static_cast<double>(channel.count - 1) * 1e6 /
+                            static_cast<double>(channel.last_sim_utime - channel.first_sim_utime);
+    }
+    summary.seq_gaps += channel.seq_gaps;
+    summary.channels.push_back(channel);
+  }
+  return summary;
+}
+
+std::string formatLogSummary(const LogSummary& summary) {
+  std::ostringstream out;
+  out << "log:        " << summary.parts.front();
+  if (summary.parts.size() > 1) out << " (+" << summary.parts.size() - 1 << " split parts)";
+  out << "\nevents:     " << summary.events << " (" << summary.file_bytes << " bytes)\n";
+  char line[512];
+  std::snprintf(line, sizeof line, "duration:   %.6f s (log time)\n", summary.duration_s);
+  out << line;
+  out << "sim time:   " << formatSimSeconds(summary.first_sim_utime) << " .. "
+      << formatSimSeconds(summary.last_sim_utime) << " s\n";
+  out << "seq gaps:   " << summary.seq_gaps << "\n";
+  if (!summary.attsim_version.empty()) out << "attsim:     " << summary.attsim_version << "\n";
+  std::snprintf(line, sizeof line, "%-24s %-28s %9s %10s %10s %12s %12s %5s %6s\n", "channel",
+                "type", "count", "rate_hz", "sim_hz", "first_sim_s", "last_sim_s", "pubs",
+                "gaps");
+  out << line;
+  for (const auto& c : summary.channels) {
+    std::snprintf(line, sizeof line, "%-24s %-28s %9lld %10.3f %10.3f %12s %12s %5lld %6lld\n",
+                  c.channel.c_str(), c.type_name.c_str(), static_cast<long long>(c.count),
+                  c.rate_hz, c.sim_rate_hz, formatSimSeconds(c.first_sim_utime).c_str(),
+                  formatSimSeconds(c.last_sim_utime).c_str(),
+                  static_cast<long long>(c.publishers), static_cast<long long>(c.seq_gaps));
+    out << line;
+  }
+  return out.str();
+}
+
+std::string logSummaryJson(const LogSummary& summary) {
+  nlohmann::json json;
+  json["parts"] = summary.parts;
+  json["events"] = summary.events;
+  json["file_bytes"] = summary.file_bytes;
+  json["duration_s"] = summary.duration_s;
+  json["first_sim_utime"] = summary.first_sim_utime;
+  json["last_sim_utime"] = summary.last_sim_utime;
+  json["seq_gaps"] = summary.seq_gaps;
+  json["first_channel"] = summary.first_channel;
+  json["attsim_version"] = summary.attsim_version;
+  json["channels"] = nlohmann::json::array();
+  for (const auto& c : summary.channels) {
+    json["channels"].push_back({{"channel", c.channel},
+                                {"type", c.type_name},
+                                {"count", c.count},
+                                {"payload_bytes", c.payload_bytes},
+                                {"rate_hz", c.rate_hz},
+                                {"sim_rate_hz", c.sim_rate_hz},
+                                {"first_sim_utime", c.first_sim_utime},
+                                {"last_sim_utime", c.last_sim_utime},
+                                {"publishers", c.publishers},
+                                {"seq_gaps", c.seq_gaps},
+                                {"duplicates", c.duplicates}});
+  }
+  return json.dump(2);
+}
+
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (char c : text) {
+    if (c == '"') quoted += '"';
+    quoted += c;
+  }
+  return quoted + "\"";
+}
+
+ExportResult exportCsv(const std::string& log_path, const std::string& dir,
+                       const ExportOptions& options) {
+  const std::regex channel_regex(options.channel_regex, std::regex::extended);
+  auto keep = [&](const LoggedEvent& event, FlatMessage* flat, ExportResult* result) {
+    if (!std::regex_match(event.channel, channel_regex)) return false;
+    std::string error;
+    if (!flattenAttsimPayload(event.data.data(), event.data.size(), flat, &error)) {
+      std::int64_t fingerprint = 0;
+      const bool known = peekFingerprint(event.data.data(), event.data.size(), &fingerprint) &&
+                         !attsimTypeName(fingerprint).empty();
+      if (result != nullptr) ++(known ? result->skipped_bad : result->skipped_unknown);
+      return false;
+    }
+    if (options.from_sim_s || options.to_sim_s) {
+      PayloadHeader header;
+      if (!peekAttsimHeader(event.data.data(), event.data.size(), &header)) return false;
+      const double sim_s = static_cast<double>(header.sim_utime) * 1e-6;
+      if (options.from_sim_s && sim_s < *options.from_sim_s) return false;
+      if (options.to_sim_s && sim_s > *options.to_sim_s) return false;
+    }
+    return true;
+  };
+
+  // Pass 1: the columns of each channel (union of field paths, in first-seen order).
+  std::map<std::string, std::vector<std::string>> columns;
+  std::map<std::string, std::set<std::string>> column_sets;
+  {
+    LogFileReader reader(log_path);
+    LoggedEvent event;
+    FlatMessage flat;
+    while (reader.next(&event)) {
+      if (!keep(event, &flat, nullptr)) continue;
+      auto& set = column_sets[event.channel];
+      auto& list = columns[event.channel];
+      for (const auto& path : flat.paths) {
+        if (set.insert(path).second) list.push_back(path);
+      }
+    }
+  }
+  ::mkdir(dir.c_str(), 0777);  // may exist; a failure shows when the first file is opened
+  // Pass 2: rows.
+  ExportResult result;
+  std::map<std::string, std::unique_ptr<std::ofstream>> files;
+  std::map<std::string, std::map<std::string, std::size_t>> column_index;
+  for (const auto& [channel, list] : columns) {
+    std::string file_name = channel;
+    for (char& c : file_name) {
+      if (c == '/' || c == '\0') c = '_';
+    }
+    const std::string file_path = dir + "/" + file_name + ".csv";
+    auto file = std::make_unique<std::ofstream>(file_path);
+    if (!*file) throw std::runtime_error("cannot write " + file_path);
+    *file << "log_utime";
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      *file << ',' << csvField(list[i]);
+      column_index[channel][list[i]] = i;
+    }
+    *file << '\n';
+    files[channel] = std::move(file);
+    result.files.push_back(file_path);
+  }
+  LogFileReader reader(log_path);
+  LoggedEvent event;
+  FlatMessage flat;
+  std::vector<std::string> row;
+  while (reader.next(&event)) {
+    if (!keep(event, &flat, &result)) continue;
+    const auto& index = column_index[event.channel];
+    row.assign(index.size(), std::string());
+    for (std::size_t i = 0; i < flat.paths.size(); ++i) {
+      row[index.at(flat.paths[i])] = flat.values[i];
+    }
+    std::ofstream& file = *files[event.channel];
+    file << event.timestamp;
+    for (const auto& cell : row) file << ',' << csvField(cell);
+    file << '\n';
+    ++result.rows;
+  }
+  for (auto& [channel, file] : files) {
+    file->flush();
+    if (!*file) throw std::runtime_error("write error on the CSV of " + channel);
+  }
+  return result;
+}
+
+}  // namespace attsim::logger

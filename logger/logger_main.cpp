@@ -1,0 +1,312 @@
+// attsim-logger: records every channel (or --channels REGEX) to a standard LCM event log.
+// Payloads are written raw, as received (no decode). See logger/README.md for the protocol.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "attsim/log_progress_t.hpp"
+#include "attsim/scenario_t.hpp"
+#include "core/clock.hpp"
+#include "core/lcm_node.hpp"
+#include "core/message_checks.hpp"
+#include "core/scenario.hpp"
+#include "core/sim_time.hpp"
+#include "logger/log_event_format.hpp"
+#include "logger/log_file.hpp"
+#include "logger/sequence_tracker.hpp"
+
+namespace {
+
+using attsim::logger::SequenceTracker;
+
+constexpr const char* kScenarioChannel = "ATTSIM_SCENARIO";
+constexpr const char* kProgressChannel = "LOG_PROGRESS";
+
+struct LoggerOptions {
+  std::string channels = ".*";    // LCM regex, after the prefix
+  std::string output;             // event log path; default RUN_DIR/log.lcm or ./log.lcm
+  double flush_interval_ms = 100.0;  // [ms] wall time between flushes
+  double split_mb = 0.0;          // [MB] start a new part past this size; 0: one file
+  double recv_buf_mb = 16.0;      // [MB] udpm receive buffer asked for (kernel caps it)
+  double progress_step_s = 0.1;   // [s sim] also flush + LOG_PROGRESS when complete advances this
+  double resend_after_s = 0.005;  // [s wall] lockstep: a hole older than this is re-requested
+  double resend_retry_s = 0.020;  // [s wall] between requests for the same hole
+  int resend_max_attempts = 20;   // [-] requests for one hole before it is given up (counted lost)
+  int queue_capacity = 100000;    // [-] LCM subscription queue (its default 30 drops bursts)
+};
+
+// udpm: ask for a large receive buffer unless the URL already says how large.
+std::string withReceiveBuffer(const std::string& url, double recv_buf_mb) {
+  if (url.rfind("udpm://", 0) != 0 || url.find("recv_buf_size") != std::string::npos ||
+      recv_buf_mb <= 0.0) {
+    return url;
+  }
+  const auto bytes = static_cast<long long>(recv_buf_mb * 1024.0 * 1024.0);
+  return url + (url.find('?') == std::string::npos ? "?" : "&") +
+         "recv_buf_size=" + std::to_string(bytes);
+}
+
+class Recorder {
+ public:
+  Recorder(attsim::LcmNode& node, const LoggerOptions& options, bool lockstep,
+           const std::string& output)
+      : node_(node),
+        options_(options),
+        writer_(output, static_cast<std::int64_t>(options.split_mb * 1024.0 * 1024.0)),
+        tracker_(/*owed_from_seq0=*/lockstep) {}
+
+  void writeScenarioEvent(const attsim::Scenario& scenario, const std::string& run_id) {
+    attsim::scenario_t event{};
+    event.header.utime = attsim::wallUtimeNow();
+    event.header.sim_utime = 0;
+    event.header.seq = 0;
+    event.header.publisher_id = node_.publisherId();
+    event.attsim_version = ATTSIM_VERSION;
+    event.scenario_yaml = scenario.toYaml();
+    event.run_id = run_id;
+    std::vector<std::uint8_t> bytes;
+    std::string why;
+    if (!attsim::encodeChecked(event, bytes, &why)) {
+      throw std::runtime_error("cannot encode the scenario event: " + why);
+    }
+    writer_.write(node_.channelName(kScenarioChannel), bytes.data(),
+                  static_cast<std::int64_t>(bytes.size()), event.header.utime);
+    writer_.flush();
+  }
+
+  void subscribe() {
+    lcm::Subscription* subscription = node_.lcm().subscribeFunction(
+        node_.channelName(options_.channels), &Recorder::onRawMessage, this);
+    subscription->setQueueCapacity(options_.queue_capacity);
+  }
+
+  void flushAndReport() {
+    writer_.flush();
+    const std::int64_t complete = tracker_.completeSimUtime();
+    if (complete >= 0) {
+      attsim::log_progress_t progress{};
+      progress.header.sim_utime = complete;
+      progress.complete_sim_utime = complete;
+      progress.events_written = writer_.eventsWritten();
+      progress.bytes_written = writer_.bytesWritten();
+      node_.publish(kProgressChannel, progress);
+      last_reported_complete_ = complete;
+      node_.setSimUtime(complete);
+    }
+    node_.setNote(note());
+  }
+
+  // Lockstep: re-request every hole of the scheduled streams (and the tail of one that fell
+  // behind the others). Unscheduled channels (heartbeats, resend requests, progress) are counted
+  // but not re-requested: their publishers do not keep them for resends.
+  void serviceResends() {
+    const double now_s = attsim::monotonicNow();
+    std::int64_t most_complete = -1;
+    for (const auto& [key, stream] : tracker_.streams()) {
+      if (stream.scheduled) most_complete = std::max(most_complete, stream.complete_sim_utime);
+    }
+    std::vector<SequenceTracker::Key> give_up;
+    for (const auto& [key, stream] : tracker_.streams()) {
+      if (!stream.scheduled) continue;
+      HoleState& hole = holes_[key];
+      if (!stream.early.empty()) {
+        if (!hole.active || hole.front != stream.next_contiguous) {
+          // A new front hole: its own attempt budget, first request after resend_after_s.
+          const bool was_active = hole.active;
+          hole.active = true;
+          hole.front = stream.next_contiguous;
+          hole.attempts = 0;
+          if (!was_active) hole.next_request_s = now_s + options_.resend_after_s;
+        }
+        if (now_s < hole.next_request_s) continue;
+        if (hole.attempts >= options_.resend_max_attempts) {
+          give_up.push_back(key);
+          continue;
+        }
+        requestHoles(key.first, stream);
+        ++hole.attempts;
+        hole.next_request_s = now_s + options_.resend_retry_s;
+      } else {
+        hole.active = false;
+        // A lost last message shows no hole: ask when the stream lags the others and has not
+        // moved for a while.
+        if (stream.complete_sim_utime < most_complete) {
+          if (hole.tail_complete != stream.complete_sim_utime) {
+            hole.tail_complete = stream.complete_sim_utime;
+            hole.tail_since_s = now_s;
+          } else if (now_s - hole.tail_since_s > options_.resend_retry_s &&
+                     now_s >= hole.next_request_s) {
+            node_.requestResend(stripPrefix(key.first), stream.next_contiguous, -1);
+            ++resend_requests_;
+            hole.next_request_s = now_s + options_.resend_retry_s;
+          }
+        }
+      }
+    }
+    for (const auto& key : give_up) {
+      const attsim::logger::StreamStats* stream = tracker_.find(key);
+      spdlog::error("{}: gave up on seq {}..{} of publisher {} after {} resend requests",
+                    key.first, stream->next_contiguous, stream->early.begin()->first - 1,
+                    key.second, options_.resend_max_attempts);
+      tracker_.giveUpFront(key);
+      holes_[key].active = false;
+    }
+  }
+
+  void close() {
+    writer_.flush();
+    writer_.close();
+  }
+
+  void reportAtExit() const {
+    spdlog::info("wrote {} events, {} bytes in {} part(s) ending {}", writer_.eventsWritten(),
+                 writer_.bytesWritten(), writer_.partCount(), writer_.currentPartPath());
+    for (const auto& [key, stream] : tracker_.streams()) {
+      const bool bad = stream.missingNow() > 0 || stream.lost > 0;
+      const auto level = bad ? spdlog::level::warn : spdlog::level::info;
+      spdlog::log(level,
+                  "{} publisher {}: {} msgs, seq {}..{}, gaps detected {}, missing {}, lost {}, "
+                  "duplicates {}",
+                  key.first, key.second, stream.received, stream.first_seq, stream.highest_seq,
+                  stream.gaps_detected, stream.missingNow(), stream.lost, stream.duplicates);
+    }
+    spdlog::info("sequence gaps: detected {}, missing in log {}, given up {}, resend requests {}",
+                 tracker_.totalGapsDetected(), tracker_.totalMissingNow(), tracker_.totalLost(),
+                 resend_requests_);
+  }
+
+  std::int64_t missingInLog() const { return tracker_.totalMissingNow() + tracker_.totalLost(); }
+
+ private:
+  struct HoleState {
+    bool active = false;
+    std::int64_t front = 0;
+    int attempts = 0;
+    double next_request_s = 0.0;
+    std::int64_t tail_complete = -2;
+    double tail_since_s = 0.0;
+  };
+
+  static void onRawMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
+                           Recorder* self) {
+    self->record(*rbuf, channel);
+  }
+
+  void record(const lcm::ReceiveBuffer& rbuf, const std::string& channel) {
+    attsim::logger::PayloadHeader header;
+    if (attsim::logger::peekAttsimHeader(rbuf.data, rbuf.data_size, &header)) {
+      const auto verdict =
+          tracker_.observe(channel, header.publisher_id, header.seq, header.sim_utime,
+                           attsim::logger::isScheduledType(header.fingerprint));
+      // A resent copy (or a duplicate datagram) of a seq already on disk is not written twice.
+      if (verdict == SequenceTracker::Verdict::kDuplicate) return;
+    }
+    writer_.write(channel, rbuf.data, rbuf.data_size, rbuf.recv_utime);
+    const std::int64_t complete = tracker_.completeSimUtime();
+    if (complete >= 0 &&
+        complete - last_reported_complete_ >= attsim::secondsToMicros(options_.progress_step_s)) {
+      flushAndReport();
+    }
+  }
+
+  // One resend request per hole (at most kMaxRangesPerRequest, front first).
+  void requestHoles(const std::string& channel, const attsim::logger::StreamStats& stream) {
+    constexpr int kMaxRangesPerRequest = 32;
+    std::int64_t expected = stream.next_contiguous;
+    int ranges = 0;
+    for (const auto& [seq, sim_utime] : stream.early) {
+      if (seq > expected) {
+        node_.requestResend(stripPrefix(channel), expected, seq - 1);
+        ++resend_requests_;
+        if (++ranges >= kMaxRangesPerRequest) break;
+      }
+      expected = seq + 1;
+    }
+  }
+
+  std::string stripPrefix(const std::string& channel) const {
+    const std::string& prefix = node_.prefix();
+    return channel.rfind(prefix, 0) == 0 ? channel.substr(prefix.size()) : channel;
+  }
+
+  std::string note() const {
+    return "events " + std::to_string(writer_.eventsWritten()) + ", gaps detected " +
+           std::to_string(tracker_.totalGapsDetected()) + ", missing " +
+           std::to_string(tracker_.totalMissingNow()) + ", lost " +
+           std::to_string(tracker_.totalLost());
+  }
+
+  attsim::LcmNode& node_;
+  LoggerOptions options_;
+  attsim::logger::LogFileWriter writer_;
+  SequenceTracker tracker_;
+  std::map<SequenceTracker::Key, HoleState> holes_;
+  std::int64_t last_reported_complete_ = -1;
+  std::int64_t resend_requests_ = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"attsim-logger: records LCM channels to a standard LCM event log"};
+  attsim::NodeOptions node_options;
+  attsim::addNodeOptions(app, node_options);
+  LoggerOptions options;
+  app.add_option("--channels", options.channels, "LCM regex of channels to record (after --prefix)");
+  app.add_option("-o,--output", options.output,
+                 "event log path (default RUN_DIR/log.lcm, else ./log.lcm); parts LOG.1, LOG.2...");
+  app.add_option("--flush-interval", options.flush_interval_ms, "ms of wall time between flushes")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--split-mb", options.split_mb, "start a new part past this size (MB); 0: never")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--recv-buf-mb", options.recv_buf_mb,
+                 "udpm receive buffer to ask for (MB; capped by net.core.rmem_max)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--progress-step", options.progress_step_s,
+                 "also flush and publish LOG_PROGRESS when the log is complete this much further (s sim)")
+      ->check(CLI::PositiveNumber);
+  CLI11_PARSE(app, argc, argv);
+  attsim::setupLogging("attsim-logger", node_options.log_level);
+
+  try {
+    const attsim::Scenario scenario =
+        attsim::Scenario::load(node_options.scenario_file, node_options.sets);
+    const std::string clock =
+        node_options.clock.empty() ? scenario.getString("run.clock") : node_options.clock;
+    const bool lockstep = clock == "lockstep";
+    if (options.output.empty()) {
+      options.output = node_options.run_dir.empty() ? "log.lcm" : node_options.run_dir + "/log.lcm";
+    }
+    attsim::NodeConfig config = attsim::nodeConfigFrom(node_options, "attsim-logger");
+    config.lcm_url = withReceiveBuffer(attsim::resolveLcmUrl(config.lcm_url), options.recv_buf_mb);
+    attsim::LcmNode node(config);
+    Recorder recorder(node, options, lockstep, options.output);
+    std::string run_id = node_options.run_dir;
+    if (const auto slash = run_id.find_last_of('/'); slash != std::string::npos) {
+      run_id = run_id.substr(slash + 1);
+    }
+    recorder.writeScenarioEvent(scenario, run_id);
+    recorder.subscribe();
+    node.addTimer(options.flush_interval_ms * 1e-3, [&recorder] { recorder.flushAndReport(); });
+    if (lockstep) node.addTimer(0.002, [&recorder] { recorder.serviceResends(); });
+    node.setState(attsim::heartbeat_t::STATE_RUNNING);
+    spdlog::info("recording {} on {} to {} ({} clock)", node.channelName(options.channels),
+                 node.url(), options.output, clock);
+    node.spin();
+    recorder.close();
+    recorder.reportAtExit();
+    return 0;
+  } catch (const attsim::ScenarioError& error) {
+    spdlog::error("{}", error.what());
+    return attsim::kConfigErrorExitCode;
+  } catch (const std::exception& error) {
+    spdlog::error("{}", error.what());
+    return 1;
+  }
+}

@@ -1,0 +1,25 @@
+# Tests of logger/ and the log tools (owner: logger).
+add_executable(logger_unit_tests log_event_format_test.cpp sequence_tracker_test.cpp
+  log_file_test.cpp log_tools_test.cpp)
+target_link_libraries(logger_unit_tests PRIVATE attsim_log attsim_math GTest::gtest_main
+  attsim_warnings)
+gtest_discover_tests(logger_unit_tests)
+
+# Process tests: attsim-logger, lcm-logger, lcm-logplayer and the log commands as real
+# processes over udpm, each case in its own private network namespace.
+add_executable(attsim_log_cli log_cli_main.cpp)
+target_link_libraries(attsim_log_cli PRIVATE attsim_log_commands attsim_warnings)
+add_executable(attsim_log_test_publisher log_test_publisher_main.cpp)
+target_link_libraries(attsim_log_test_publisher PRIVATE attsim_node attsim_warnings)
+foreach(case
+    ScenarioEventAndZeroGapsInLockstepUnderFivePercentLoss
+    RealtimeCountsGapsUnderLossAndAgreesWithLogInfo
+    KillNineLeavesEverythingUpToTheLastFlushReadable
+    SplitPartsStayUnderTheLimitAndReadBackWhole
+    LcmLoggerAndLcmLogplayerInteroperate)
+  attsim_add_netns_test(NAME LoggerProcess.${case}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/logger_process_test.sh ${case}
+      $<TARGET_FILE:attsim-logger> $<TARGET_FILE:attsim_log_cli>
+      $<TARGET_FILE:attsim_log_test_publisher>
+    TIMEOUT 60 LABELS integration logger)
+endforeach()

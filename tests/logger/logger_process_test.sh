@@ -1,0 +1,176 @@
+#!/bin/bash
+# Multi-process tests of attsim-logger and the log tools, with real processes over udpm.
+# usage: logger_process_test.sh CASE LOGGER LOG_CLI PUBLISHER
+# Must run inside the private network namespace made by scripts/netns-run (DESIGN.md §6).
+set -euo pipefail
+case_name=$1 logger=$2 cli=$3 publisher=$4
+if [[ "${ATTSIM_NETNS:-}" != 1 ]]; then
+  echo "logger_process_test.sh: refusing to send LCM traffic outside scripts/netns-run" >&2
+  exit 3
+fi
+work=$(mktemp -d /tmp/attsim_logger_test.XXXXXX)
+pids=()
+cleanup() {
+  for pid in "${pids[@]}"; do kill -9 "$pid" 2>/dev/null || true; done
+  rm -rf "$work"
+}
+trap cleanup EXIT
+url="udpm://239.255.76.67:7667?ttl=0"
+# The logger asks for a 16 MB receive buffer; the kernel caps it at rmem_max (best effort: the
+# sysctl is per network namespace on recent kernels).
+sysctl -qw net.core.rmem_max=16777216 2>/dev/null || true
+
+fail() {
+  echo "FAIL [$case_name]: $*" >&2
+  [[ -f "$work/logger.err" ]] && tail -n 40 "$work/logger.err" >&2
+  exit 1
+}
+check() { # check DESCRIPTION ACTUAL OP EXPECTED
+  if ! [ "$2" "$3" "$4" ]; then fail "$1: got $2, want $3 $4"; fi
+  echo "ok: $1 = $2"
+}
+# start_logger LOGFILE ARGS...: starts attsim-logger, returns once it has subscribed.
+start_logger() {
+  local out=$1; shift
+  "$logger" --lcm-url "$url" --log-level info -o "$out" "$@" 2>"$work/logger.err" &
+  logger_pid=$!
+  pids+=("$logger_pid")
+  for _ in $(seq 100); do grep -q "recording" "$work/logger.err" && return 0; sleep 0.05; done
+  cat "$work/logger.err" >&2
+  fail "attsim-logger did not start"
+}
+stop_logger() {
+  kill -TERM "$logger_pid"
+  local status=0
+  wait "$logger_pid" || status=$?
+  check "attsim-logger exit status after SIGTERM" "$status" -eq 0
+}
+channel_field() { # channel_field INFO_JSON CHANNEL FIELD
+  jq -r --arg c "$2" --arg f "$3" '[.channels[] | select(.channel == $c) | .[$f]] | first // 0' "$1"
+}
+lossy() { # drop a fraction of LCM datagrams at input (no netem here; nft works in a namespace)
+  nft add table inet lossy
+  nft add chain inet lossy in '{ type filter hook input priority 0; }'
+  nft add rule inet lossy in udp dport 7667 numgen random mod 100 "<" "$1" drop
+}
+
+case "$case_name" in
+  ScenarioEventAndZeroGapsInLockstepUnderFivePercentLoss)
+    lossy 5
+    start_logger "$work/log.lcm" --set run.clock=lockstep
+    "$publisher" --lcm-url "$url" --count 6000 --rate 3000 --linger 1.5
+    sleep 0.2
+    stop_logger
+    grep "sequence gaps" "$work/logger.err"
+    "$cli" log info --json "$work/log.lcm" > "$work/info.json"
+    "$cli" log info "$work/log.lcm"
+    check "first channel" "$(jq -r .first_channel "$work/info.json")" = ATTSIM_SCENARIO
+    check "attsim version in the scenario event" "$(jq -r .attsim_version "$work/info.json")" != ""
+    check "GYRO messages logged" "$(channel_field "$work/info.json" GYRO count)" -eq 6000
+    check "GYRO seq gaps in log" "$(channel_field "$work/info.json" GYRO seq_gaps)" -eq 0
+    detected=$(grep "GYRO publisher" "$work/logger.err" | grep -o "gaps detected [0-9]*" | awk "{print \$3}")
+    check "gaps detected (then recovered by resend)" "$detected" -gt 0
+    "$cli" export "$work/log.lcm" --csv "$work/csv" --channels ATTSIM_SCENARIO
+    grep -q "truth_rate_hz" "$work/csv/ATTSIM_SCENARIO.csv" || fail "scenario text missing"
+    echo "ok: scenario event holds the resolved scenario"
+    ;;
+  RealtimeCountsGapsUnderLossAndAgreesWithLogInfo)
+    lossy 5
+    start_logger "$work/log.lcm" --clock realtime
+    "$publisher" --lcm-url "$url" --count 3000 --rate 3000 --linger 0.3
+    stop_logger
+    missing=$(grep -o "missing in log [0-9]*" "$work/logger.err" | tail -1 | awk '{print $4}')
+    "$cli" log info --json "$work/log.lcm" > "$work/info.json"
+    gaps=$(channel_field "$work/info.json" GYRO seq_gaps)
+    count=$(channel_field "$work/info.json" GYRO count)
+    check "GYRO gaps seen under 5 % loss" "$gaps" -gt 0
+    check "GYRO count + gaps" "$((count + gaps))" -le 3000
+    total_gaps=$(jq -r .seq_gaps "$work/info.json")
+    check "logger's missing count equals log info's gaps" "$missing" -eq "$total_gaps"
+    ;;
+  KillNineLeavesEverythingUpToTheLastFlushReadable)
+    start_logger "$work/log.lcm" --clock realtime --flush-interval 50
+    "$publisher" --lcm-url "$url" --count 3000 --rate 1000 --linger 0 > /dev/null &
+    publisher_pid=$!
+    pids+=("$publisher_pid")
+    sleep 1.5
+    kill -9 "$logger_pid"
+    wait "$logger_pid" || true
+    wait "$publisher_pid"
+    "$cli" log info --json "$work/log.lcm" > "$work/info.json"
+    count=$(channel_field "$work/info.json" GYRO count)
+    # 1.5 s at 1000/s; the publisher needs a few hundred ms to start, the last 50 ms may be lost.
+    check "GYRO messages readable after kill -9" "$count" -ge 800
+    check "GYRO seq gaps" "$(channel_field "$work/info.json" GYRO seq_gaps)" -eq 0
+    check "first channel" "$(jq -r .first_channel "$work/info.json")" = ATTSIM_SCENARIO
+    ;;
+  SplitPartsStayUnderTheLimitAndReadBackWhole)
+    start_logger "$work/log.lcm" --set run.clock=lockstep --split-mb 0.1
+    "$publisher" --lcm-url "$url" --count 5000 --rate 5000 --linger 1.0
+    sleep 0.2
+    stop_logger
+    parts=$(ls "$work"/log.lcm* | wc -l)
+    check "parts" "$parts" -ge 5
+    for part in "$work"/log.lcm*; do
+      size=$(stat -c %s "$part")
+      check "size of $(basename "$part")" "$size" -le 104858
+    done
+    "$cli" log info --json "$work/log.lcm" > "$work/info.json"
+    check "GYRO messages over all parts" "$(channel_field "$work/info.json" GYRO count)" -eq 5000
+    check "GYRO seq gaps" "$(channel_field "$work/info.json" GYRO seq_gaps)" -eq 0
+    check "first channel of part 0" "$(jq -r .first_channel "$work/info.json")" = ATTSIM_SCENARIO
+    ;;
+  LcmLoggerAndLcmLogplayerInteroperate)
+    # attsim-logger -> lcm-logplayer -> lcm-logger: same channels and payloads.
+    start_logger "$work/a.lcm" --clock realtime
+    # 500 msgs/s: lcm-logger drops bursts silently at rates attsim-logger keeps (seen here: 21
+    # of 101 messages replayed at ~6000 msgs/s), and this test is about payloads, not speed.
+    "$publisher" --lcm-url "$url" --count 1000 --rate 500 --linger 0.3 > /dev/null
+    stop_logger
+    lcm-logger --lcm-url="$url" -f "$work/b.lcm" > /dev/null 2>&1 &
+    lcm_logger_pid=$!
+    pids+=("$lcm_logger_pid")
+    sleep 0.5
+    lcm-logplayer -l "$url" -s 1 "$work/a.lcm" > /dev/null
+    sleep 0.3
+    kill -INT "$lcm_logger_pid"; wait "$lcm_logger_pid" || true
+    "$cli" export "$work/a.lcm" --csv "$work/a_csv" > /dev/null
+    "$cli" export "$work/b.lcm" --csv "$work/b_csv" > /dev/null
+    check "channels" "$(ls "$work/b_csv" | tr '\n' ' ')" = "$(ls "$work/a_csv" | tr '\n' ' ')"
+    for csv in "$work"/a_csv/*.csv; do
+      name=$(basename "$csv")
+      # log_utime (column 1) is the receive time, which a re-recording changes; payloads must not.
+      if ! cmp -s <(cut -d, -f2- "$csv") <(cut -d, -f2- "$work/b_csv/$name"); then
+        diff <(cut -d, -f2- "$csv") <(cut -d, -f2- "$work/b_csv/$name") | head -5 >&2
+        fail "payloads differ on $name"
+      fi
+      echo "ok: payloads identical on $name"
+    done
+    # A log written by lcm-logger is read by every attsim log tool: info, export (above), replay.
+    "$cli" log info --json "$work/b.lcm" > "$work/info_b.json"
+    check "GYRO in the lcm-logger log" "$(channel_field "$work/info_b.json" GYRO count)" -eq 1000
+    check "GYRO gaps in the lcm-logger log" "$(channel_field "$work/info_b.json" GYRO seq_gaps)" -eq 0
+    lcm-logger --lcm-url="$url" -f "$work/c.lcm" > /dev/null 2>&1 &
+    lcm_logger_pid=$!
+    pids+=("$lcm_logger_pid")
+    sleep 0.5
+    "$cli" replay "$work/b.lcm" --lcm-url "$url" --channels GYRO --from 1 --to 2 --speed 0.5
+    sleep 0.3
+    kill -INT "$lcm_logger_pid"; wait "$lcm_logger_pid" || true
+    "$cli" log info --json "$work/c.lcm" > "$work/info_c.json"
+    check "channels replayed" "$(jq -r '[.channels[].channel] | join(" ")' "$work/info_c.json")" = GYRO
+    check "GYRO replayed in [1, 2] s" "$(channel_field "$work/info_c.json" GYRO count)" -eq 101
+    check "first replayed sim time" "$(channel_field "$work/info_c.json" GYRO first_sim_utime)" -eq 1000000
+    "$cli" export "$work/c.lcm" --csv "$work/c_csv" > /dev/null
+    if ! cmp -s <(cut -d, -f2- "$work/c_csv/GYRO.csv") \
+                <("$cli" export "$work/b.lcm" --csv "$work/b2_csv" --channels GYRO --from 1 --to 2 > /dev/null;
+                  cut -d, -f2- "$work/b2_csv/GYRO.csv"); then
+      fail "replayed payloads differ"
+    fi
+    echo "ok: replayed payloads identical"
+    ;;
+  *)
+    fail "unknown case"
+    ;;
+esac
+echo "PASS [$case_name]"
