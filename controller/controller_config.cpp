@@ -187,7 +187,7 @@ ControllerCore::ControllerCore(const ControllerConfig& config)
   });
 }
 
-void ControllerCore::onGyro(const GyroSample& sample) {
+void ControllerCore::onGyro(const GyroIncrement& sample) {
   if (sample.sim_utime <= last_gyro_utime_) return;
   last_gyro_utime_ = sample.sim_utime;
   if (sample.valid) last_gyro_rate_b_ = sample.omega_b;
@@ -272,7 +272,7 @@ ControlStepOutput ControllerCore::step(SimMicros t_c) {
   // the filter bridge the interval with that rate, mekf.hpp).
   if (config_.estimator == EstimatorKind::kMekf && last_gyro_utime_ >= 0 &&
       microsToSeconds(t_c - last_gyro_utime_) > config_.gyro_stale_s) {
-    GyroSample bridge;
+    GyroIncrement bridge;
     bridge.sim_utime = t_c;
     bridge.dt_s = microsToSeconds(t_c - last_gyro_utime_);
     bridge.omega_b = last_gyro_rate_b_;
@@ -360,7 +360,7 @@ ControlStepOutput ControllerCore::step(SimMicros t_c) {
 
 // ---- messages <-> structs --------------------------------------------------------------------
 
-std::string gyroSampleFromMessage(const gyro_t& msg, GyroSample& out) {
+std::string gyroIncrementFromMessage(const gyro_t& msg, GyroIncrement& out) {
   std::string why = firstInvalidField(msg);
   if (!why.empty()) return why;
   if (msg.header.sim_utime < 0) return "header.sim_utime negative";
@@ -474,7 +474,7 @@ void LockstepInputQueue::noteSeen(SimMicros t) {
   if (first_seen_ < 0 || t < first_seen_) first_seen_ = t;
 }
 
-void LockstepInputQueue::addGyro(SimMicros t, const GyroSample& sample, bool usable) {
+void LockstepInputQueue::addGyro(SimMicros t, const GyroIncrement& sample, bool usable) {
   noteSeen(t);
   last_gyro_ = std::max(last_gyro_, t);
   Entry e;

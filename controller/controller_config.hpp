@@ -95,7 +95,7 @@ class ControllerCore {
   explicit ControllerCore(const ControllerConfig& config);
 
   // Inputs, in simulation-time order (callers order them; see header comment).
-  void onGyro(const GyroSample& sample);
+  void onGyro(const GyroIncrement& sample);
   MeasurementOutcome onStarTracker(const StarTrackerMeasurement& measurement);
   void onTruth(SimMicros sim_utime, const Quaternion& q_ib, const Vec3& omega_b);
   // A live command (SIM_COMMAND): applied at the next control instant.
@@ -137,7 +137,7 @@ class ControllerCore {
 // ---- messages <-> model structs ------------------------------------------------------------
 // Each from*Message returns "" and fills `out` when the message may be used, else the reason
 // (the caller counts it with node.countRejected(channel, why) and does not apply it).
-std::string gyroSampleFromMessage(const gyro_t& msg, GyroSample& out);
+std::string gyroIncrementFromMessage(const gyro_t& msg, GyroIncrement& out);
 std::string starTrackerFromMessage(const star_tracker_t& msg, StarTrackerMeasurement& out);
 std::string truthFromMessage(const attitude_truth_t& msg, Quaternion& q_ib, Vec3& omega_b);
 std::string guidanceCommandFromMessage(const sim_command_t& msg, SimMicros now_sim_utime,
@@ -156,7 +156,7 @@ attitude_reference_t referenceToMessage(const ControlStepOutput& out);
 class LockstepInputQueue {
  public:
   explicit LockstepInputQueue(const ControllerConfig& config);
-  void addGyro(SimMicros sim_utime, const GyroSample& sample, bool usable);
+  void addGyro(SimMicros sim_utime, const GyroIncrement& sample, bool usable);
   void addStarTracker(SimMicros sim_utime, const StarTrackerMeasurement& m, bool usable);
   void addTruth(SimMicros sim_utime, const Quaternion& q_ib, const Vec3& omega_b, bool usable);
   // First simulation time seen on any input (-1 before any).
@@ -171,7 +171,7 @@ class LockstepInputQueue {
  private:
   struct Entry {
     bool usable = false;  // false: arrived (it counts as received) but rejected for content
-    GyroSample gyro;
+    GyroIncrement gyro;
     StarTrackerMeasurement star;
     Quaternion q_ib;
     Vec3 omega_b = Vec3::Zero();

@@ -90,8 +90,8 @@ int main(int argc, char** argv) {
   node.subscribe<attsim::gyro_t>(
       "GYRO",
       [&](const attsim::gyro_t& msg, const attsim::RxInfo& info) {
-        attsim::GyroSample sample;
-        const std::string why = attsim::gyroSampleFromMessage(msg, sample);
+        attsim::GyroIncrement sample;
+        const std::string why = attsim::gyroIncrementFromMessage(msg, sample);
         if (!why.empty()) node.countRejected(info.channel, why);
         if (lockstep) {
           queue.addGyro(msg.header.sim_utime, sample, why.empty());

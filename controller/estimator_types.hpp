@@ -14,7 +14,9 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
 // One rate-integrating gyro sample (gyro_t): the increment covers (sim_utime - dt, sim_utime].
-struct GyroSample {
+// Not named GyroSample: sensors/gyro_model.hpp has an attsim::GyroSample (the sensor's output), and
+// two classes of one name in one namespace break any program linking both (the in-process runner).
+struct GyroIncrement {
   std::int64_t sim_utime = 0;  // [µs] end of the sample interval
   double dt_s = 0.0;           // [s] sample interval
   Vec3 delta_theta_b =

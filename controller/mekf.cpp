@@ -111,7 +111,7 @@ void Mekf::propagateState(FilterState& state, const Vec3& delta_theta_b, double 
   symmetrise(state.covariance);
 }
 
-void Mekf::propagatePartial(FilterState& state, const GyroSample& sample,
+void Mekf::propagatePartial(FilterState& state, const GyroIncrement& sample,
                             std::int64_t to_utime) const {
   const std::int64_t dt_us = std::max<std::int64_t>(1, toMicroseconds(sample.dt_s));
   const std::int64_t start_utime = sample.sim_utime - dt_us;
@@ -193,7 +193,7 @@ MeasurementOutcome Mekf::initialiseAt(const StarTrackerMeasurement& m, Measureme
   state.omega_measured_b = omega_measured_b;
   std::deque<HistoryEntry> replayed;
   for (std::size_t k = j; k < history_.size(); ++k) {
-    GyroSample sample = history_[k].sample;
+    GyroIncrement sample = history_[k].sample;
     const std::int64_t dt_us = std::max<std::int64_t>(1, toMicroseconds(sample.dt_s));
     if (k == j && t_e > sample.sim_utime - dt_us) {
       // Keep only the part after t_e, so that later rollbacks from the new base start at t_e.
@@ -251,7 +251,7 @@ MeasurementOutcome Mekf::rollBackAndUpdate(const StarTrackerMeasurement& m) {
   const FilterState anchor = state;
   std::deque<HistoryEntry> replayed;
   for (std::size_t k = j; k < history_.size(); ++k) {
-    const GyroSample& sample = history_[k].sample;
+    const GyroIncrement& sample = history_[k].sample;
     while (e < events.size() && events[e].exposure_sim_utime <= sample.sim_utime) {
       propagatePartial(state, sample, events[e].exposure_sim_utime);
       if (!applyEvent(state)) return MeasurementOutcome::kRejectedOutlier;
@@ -341,9 +341,9 @@ void Mekf::processPending() {
   }
 }
 
-void Mekf::propagate(const GyroSample& sample) {
+void Mekf::propagate(const GyroIncrement& sample) {
   if (has_time_ && sample.sim_utime <= current().sim_utime) return;  // stale or duplicate
-  GyroSample s = sample;
+  GyroIncrement s = sample;
   const std::int64_t dt_us = std::max<std::int64_t>(1, toMicroseconds(s.dt_s));
   if (!has_time_) {
     base_.sim_utime = s.sim_utime - dt_us;

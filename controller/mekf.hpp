@@ -74,7 +74,7 @@ class Mekf {
 
   // Propagates to sample.sim_utime on the increment delta_theta_b (samples must come in time order;
   // an older or equal time is ignored). Before initialisation the sample is only stored.
-  void propagate(const GyroSample& sample);
+  void propagate(const GyroIncrement& sample);
   // Uses a star-tracker measurement at its exposure time (see MeasurementOutcome).
   MeasurementOutcome update(const StarTrackerMeasurement& measurement);
   // The next valid measurement re-initialises the filter (P0 and the prior bias again).
@@ -107,7 +107,7 @@ class Mekf {
     Vec3 omega_measured_b = Vec3::Zero();  // last valid gyro rate, for ω̂
   };
   struct HistoryEntry {
-    GyroSample sample;  // as used (the first one after an initialisation may be a partial interval)
+    GyroIncrement sample;  // as used (the first one after an initialisation may be a partial interval)
     FilterState after;  // state after this sample
   };
   enum class ApplyResult { kAccepted, kRejected };
@@ -116,7 +116,7 @@ class Mekf {
   void propagateState(FilterState& state, const Vec3& delta_theta_b, double dt_s,
                       std::int64_t end_utime) const;
   // Propagates across `fraction` of a sample's interval (constant-rate split).
-  void propagatePartial(FilterState& state, const GyroSample& sample, std::int64_t to_utime) const;
+  void propagatePartial(FilterState& state, const GyroIncrement& sample, std::int64_t to_utime) const;
   ApplyResult applyMeasurement(FilterState& state, const StarTrackerMeasurement& m, bool gate);
   FilterState initialState(const StarTrackerMeasurement& m) const;
   MeasurementOutcome initialiseAt(const StarTrackerMeasurement& m, MeasurementOutcome outcome);

@@ -9,3 +9,4 @@ target_include_directories(attsim_log_commands PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_log_commands PUBLIC attsim_log CLI11::CLI11 PkgConfig::LCM
   PRIVATE attsim_warnings)
 target_link_libraries(attsim PRIVATE attsim_log_commands)
+add_subdirectory(in_process)  # attsim_in_process: the in-process runner library

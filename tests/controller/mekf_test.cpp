@@ -158,7 +158,7 @@ SimulationResult simulate(const SimulationConfig& c, std::uint64_t seed) {
                                       Vec3(gyro_rng.normal(), gyro_rng.normal(), gyro_rng.normal());
     const Vec3 rate_noise =
         sigma_gyro_rate * Vec3(gyro_rng.normal(), gyro_rng.normal(), gyro_rng.normal());
-    GyroSample g;
+    GyroIncrement g;
     g.sim_utime = (k + 1) * dt_us;
     g.dt_s = dt;
     g.delta_theta_b = increment_true + 0.5 * (bias + bias_next) * dt + rate_noise * dt;
@@ -359,7 +359,7 @@ class MekfGateTest : public ::testing::Test {
   // Noise-free run at constant rate for duration_s, tracker at 5 Hz.
   void run(double duration_s) {
     for (int k = 0; k < std::lround(duration_s * 100); ++k) {
-      GyroSample g;
+      GyroIncrement g;
       g.sim_utime = now_us_ + 10000;
       g.dt_s = 0.01;
       g.delta_theta_b = omega_b_ * 0.01;
