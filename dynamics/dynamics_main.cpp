@@ -1,0 +1,445 @@
+// attsim-dynamics: the truth and the clock of a run (DESIGN.md §4, notes/protocol.md).
+//
+// Wires RigidBodyModel to LCM: publishes ATT_TRUTH at every truth instant k·T_truth (t = 0
+// included), applies ACTUATOR_CMD as a zero-order hold from valid_from_sim_utime, obeys SIM_CONTROL
+// (pause / resume / stop / step), writes checkpoints into --run-dir and continues from one with
+// --resume.
+//   lockstep: never integrates past a control instant t_c before the command with
+//     valid_from_sim_utime == t_c has arrived (a rejected one counts as arrived: the last valid
+//     command stays); re-requests it every kRequestIntervalS, warns every second while stalled,
+//     fails after run.lockstep_timeout. publisher_id = --instance, so payloads are deterministic.
+//   realtime: one RK4 step per absolute CLOCK_MONOTONIC deadline (t_wall = t0 + t_sim, never
+//     "sleep T after the work"), newest command applied, watchdog to zero torque after
+//     controller.command_timeout (said once, and once again when commands come back).
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+
+#include "attsim/actuator_command_t.hpp"
+#include "attsim/attitude_truth_t.hpp"
+#include "attsim/heartbeat_t.hpp"
+#include "attsim/log_progress_t.hpp"
+#include "attsim/sim_control_t.hpp"
+#include "core/cli.hpp"
+#include "core/clock.hpp"
+#include "core/lcm_node.hpp"
+#include "core/message_checks.hpp"
+#include "core/scenario.hpp"
+#include "core/sim_time.hpp"
+#include "dynamics/dynamics_config.hpp"
+
+namespace attsim::dynamics {
+namespace {
+
+constexpr const char* kProcessName = "attsim-dynamics";
+constexpr const char* kTruthChannel = "ATT_TRUTH";
+constexpr const char* kCommandChannel = "ACTUATOR_CMD";
+constexpr const char* kControlChannel = "SIM_CONTROL";
+constexpr const char* kLogProgressChannel = "LOG_PROGRESS";
+
+constexpr double kFirstRequestAfterS = 0.005;  // [s] wall wait for a due command before asking
+constexpr double kRequestIntervalS = 0.020;    // [s] wall time between re-requests while waiting
+constexpr double kStallWarnIntervalS = 1.0;    // [s] one stall warning per second of wall time
+constexpr double kPauseSpinS = 0.05;           // [s] loop period while paused
+constexpr double kEndGraceS = 0.5;  // [s] lockstep: keep answering resend requests after the end
+constexpr double kMaxLagS = 1.0;    // [s] realtime: further behind than this re-anchors the clock
+// Logger flow control: the dynamics stays at most this far (sim time) ahead of the logger's
+// LOG_PROGRESS.complete_sim_utime (protocol.md), well inside the 4096-deep resend history.
+constexpr SimMicros kLoggerWindowUs = 2 * kMicrosPerSecond;
+constexpr std::size_t kTruthHistoryDepth = 4096;  // [-] payloads kept per channel for resends
+
+enum class ExitCode { kOk = 0, kFailure = 1 };
+
+class DynamicsProcess {
+ public:
+  DynamicsProcess(const DynamicsProcessParams& params, ClockMode mode, LcmNode& node,
+                  std::string run_dir)
+      : params_(params),
+        mode_(mode),
+        node_(node),
+        model_(params.model),
+        run_dir_(std::move(run_dir)) {
+    model_.setInitialConditions(params_.initial_q_ib, params_.initial_omega_b);
+    zero_command_.wheel_torque.assign(model_.numWheels(), 0.0);
+
+    SubscribeOptions command_options;
+    command_options.newest_publisher_only = true;  // a restarted controller replaces the old one
+    if (mode_ == ClockMode::Lockstep) {
+      command_options.delivery = Delivery::InOrder;
+      command_options.owed_from_seq0 = true;  // ids are --instance numbers, not start times
+    }
+    node_.subscribe<actuator_command_t>(
+        kCommandChannel,
+        [this](const actuator_command_t& msg, const RxInfo& info) { onCommand(msg, info); },
+        command_options);
+    node_.subscribe<sim_control_t>(
+        kControlChannel,
+        [this](const sim_control_t& msg, const RxInfo& info) { onControl(msg, info); });
+    node_.subscribe<log_progress_t>(
+        kLogProgressChannel, [this](const log_progress_t& msg, const RxInfo& info) {
+          if (!firstInvalidField(msg).empty() || msg.complete_sim_utime < 0) {
+            node_.countRejected(info.channel, "invalid LOG_PROGRESS");
+            return;
+          }
+          log_complete_us_ = std::max(log_complete_us_, msg.complete_sim_utime);
+        });
+    node_.setMainOutput(kTruthChannel, mode_ == ClockMode::Realtime
+                                           ? static_cast<double>(kMicrosPerSecond) /
+                                                 static_cast<double>(params_.truth_period_us)
+                                           : 0.0);
+  }
+
+  // Continues from the checkpoint in --run-dir. False (logged) if there is none usable.
+  bool resume() {
+    const std::string path = checkpointPath();
+    try {
+      const Checkpoint checkpoint = readCheckpoint(path);
+      model_.setState(checkpoint.state);
+      active_valid_from_us_ = checkpoint.active_command_valid_from;
+      last_instant_seen_us_ = checkpoint.last_command_instant_seen;
+    } catch (const std::exception& error) {
+      spdlog::error("--resume: {}", error.what());
+      return false;
+    }
+    resumed_at_us_ = model_.timeUs();
+    spdlog::info("resumed from {} at sim time {:.6f} s", path, microsToSeconds(resumed_at_us_));
+    return true;
+  }
+
+  ExitCode run(SimMicros end_us) {
+    node_.setState(heartbeat_t::STATE_RUNNING);
+    node_.publishHeartbeat();
+    const SimMicros step_us = model_.params().stepUs();
+    anchorClock();
+    if (model_.timeUs() % params_.truth_period_us == 0) publishTruth();
+    ExitCode code = ExitCode::kOk;
+    while (true) {
+      const SimMicros t = model_.timeUs();
+      if (t >= end_us || stopping()) break;
+      if (!gatesOpen(t)) {
+        if (!stopping()) code = ExitCode::kFailure;
+        break;
+      }
+      if (stopping()) break;
+      if (mode_ == ClockMode::Realtime) {
+        if (!paceTo(t + step_us)) break;
+      }
+      applyDueCommands(t);
+      model_.step();
+      const SimMicros now_us = model_.timeUs();
+      if (now_us % params_.truth_period_us == 0) {
+        publishTruth();
+        maybeCheckpoint(now_us);
+        if (mode_ == ClockMode::Lockstep) node_.spinOnce(0.0);  // resend requests, SIM_CONTROL
+      }
+      if (step_target_us_ >= 0 && now_us >= step_target_us_) {
+        step_target_us_ = -1;
+        paused_ = true;
+        spdlog::info("step done at sim time {:.6f} s: paused", microsToSeconds(now_us));
+      }
+    }
+    if (code == ExitCode::kOk && mode_ == ClockMode::Lockstep && !node_.stopRequested()) {
+      // A consumer that lost the last datagrams can only ask for them while we are still here.
+      node_.spinUntil([this] { return control_stop_; }, kEndGraceS);
+    }
+    node_.setState(heartbeat_t::STATE_STOPPING, code == ExitCode::kOk ? "done" : "failed");
+    node_.publishHeartbeat();
+    spdlog::info("stopped at sim time {:.6f} s ({} truth messages, {} commands rejected)",
+                 microsToSeconds(model_.timeUs()), truth_published_, node_.counters().rejected);
+    return code;
+  }
+
+ private:
+  bool stopping() const { return control_stop_ || node_.stopRequested(); }
+
+  std::string checkpointPath() const {
+    return (std::filesystem::path(run_dir_) / kCheckpointFileName).string();
+  }
+
+  // ------------------------------------------------------------------------------- inputs
+
+  void onCommand(const actuator_command_t& msg, const RxInfo& info) {
+    // A decoded command tells the lockstep wait its instant has been answered even when its
+    // content is rejected: the last valid command then simply stays (issue 3).
+    if (msg.valid_from_sim_utime >= 0) {
+      last_instant_seen_us_ = std::max(last_instant_seen_us_, msg.valid_from_sim_utime);
+    }
+    std::string why = firstInvalidField(msg);
+    ActuatorCommand command;
+    if (why.empty()) why = commandFromMessage(msg, model_.params(), &command);
+    if (!why.empty()) {
+      node_.countRejected(info.channel, why);
+      return;
+    }
+    pending_commands_[msg.valid_from_sim_utime] = std::move(command);
+  }
+
+  void onControl(const sim_control_t& msg, const RxInfo& info) {
+    switch (msg.action) {
+      case sim_control_t::ACTION_PAUSE:
+        paused_ = true;
+        spdlog::info("SIM_CONTROL pause at sim time {:.6f} s", microsToSeconds(model_.timeUs()));
+        break;
+      case sim_control_t::ACTION_RESUME:
+        paused_ = false;
+        step_target_us_ = -1;
+        spdlog::info("SIM_CONTROL resume at sim time {:.6f} s", microsToSeconds(model_.timeUs()));
+        break;
+      case sim_control_t::ACTION_STOP:
+        control_stop_ = true;
+        spdlog::info("SIM_CONTROL stop at sim time {:.6f} s", microsToSeconds(model_.timeUs()));
+        break;
+      case sim_control_t::ACTION_STEP:
+        if (msg.step_sim_utime <= 0) {
+          node_.countRejected(info.channel, "STEP with step_sim_utime <= 0");
+          return;
+        }
+        step_target_us_ = model_.timeUs() + msg.step_sim_utime;
+        paused_ = false;
+        spdlog::info("SIM_CONTROL step {:.6f} s", microsToSeconds(msg.step_sim_utime));
+        break;
+      default:
+        node_.countRejected(info.channel, "unknown SIM_CONTROL action " +
+                                              std::to_string(static_cast<int>(msg.action)));
+    }
+  }
+
+  // Zero-order hold: the newest command with valid_from <= t is the one held over [t, t + dt).
+  void applyDueCommands(SimMicros t) {
+    auto due_end = pending_commands_.upper_bound(t);
+    if (due_end != pending_commands_.begin()) {
+      auto newest = std::prev(due_end);
+      if (model_.setCommand(newest->second)) {
+        active_valid_from_us_ = newest->first;
+        if (watchdog_tripped_) {
+          watchdog_tripped_ = false;
+          spdlog::info("commands are back (valid from sim time {:.6f} s): watchdog released",
+                       microsToSeconds(newest->first));
+        }
+      }
+      pending_commands_.erase(pending_commands_.begin(), due_end);
+    }
+    if (mode_ == ClockMode::Realtime && params_.controller_enabled && !watchdog_tripped_ &&
+        active_valid_from_us_ >= 0 && t - active_valid_from_us_ > params_.command_timeout_us) {
+      watchdog_tripped_ = true;
+      model_.setCommand(zero_command_);
+      spdlog::warn(
+          "WATCHDOG: newest ACTUATOR_CMD (valid from sim time {:.6f} s) is older than "
+          "controller.command_timeout = {:.3f} s at sim time {:.6f} s: zero torque until a new "
+          "command arrives",
+          microsToSeconds(active_valid_from_us_), microsToSeconds(params_.command_timeout_us),
+          microsToSeconds(t));
+    }
+  }
+
+  // -------------------------------------------------------------------------------- gates
+
+  // Lockstep: may we integrate past t? Waits (serving the bus) for the command of a control
+  // instant and for the logger's window; everyone: waits while paused. False on stop or timeout.
+  bool gatesOpen(SimMicros t) {
+    if (paused_ && !waitWhilePaused()) return false;
+    if (mode_ != ClockMode::Lockstep) return true;
+    if (params_.controller_enabled && t % params_.control_period_us == 0) {
+      const bool ok = waitFor([this, t] { return last_instant_seen_us_ >= t; },
+                              "ACTUATOR_CMD valid from " + formatSim(t), t, /*request=*/true);
+      if (!ok) return false;
+    }
+    if (params_.logger_enabled && log_complete_us_ >= 0) {
+      const bool ok = waitFor([this, t] { return t - log_complete_us_ <= kLoggerWindowUs; },
+                              "LOG_PROGRESS beyond " + formatSim(t - kLoggerWindowUs), t,
+                              /*request=*/false);
+      if (!ok) return false;
+    }
+    return !paused_ || waitWhilePaused();
+  }
+
+  bool waitFor(const std::function<bool()>& ready, const std::string& what, SimMicros t,
+               bool request) {
+    if (ready()) return true;
+    const double start_s = monotonicNow();
+    double next_request_s = start_s + kFirstRequestAfterS;
+    double next_warn_s = start_s + kStallWarnIntervalS;
+    bool stalled = false;
+    while (!ready()) {
+      if (stopping()) return false;
+      const double now_s = monotonicNow();
+      if (now_s - start_s > params_.lockstep_timeout_s) {
+        spdlog::error(
+            "lockstep timeout: waited {:.1f} s (run.lockstep_timeout) at sim time {} for {}",
+            now_s - start_s, formatSim(t), what);
+        node_.setState(heartbeat_t::STATE_ERROR, "timed out waiting for " + what);
+        return false;
+      }
+      if (request && now_s >= next_request_s) {
+        // The last message of a stream being lost shows no gap: ask for anything after what we
+        // have; before any command was seen there is no stream yet, so ask from the start.
+        if (!node_.requestMissing(kCommandChannel)) node_.requestResend(kCommandChannel, 0, -1);
+        next_request_s = now_s + kRequestIntervalS;
+      }
+      if (now_s >= next_warn_s) {
+        spdlog::warn("STALLED at sim time {}: waiting {:.0f} s for {}", formatSim(t),
+                     now_s - start_s, what);
+        node_.setState(heartbeat_t::STATE_STALLED, "waiting for " + what);
+        stalled = true;
+        next_warn_s += kStallWarnIntervalS;
+      }
+      node_.spinOnce(std::min(kFirstRequestAfterS, std::max(0.0, next_request_s - now_s)));
+    }
+    if (stalled) node_.setState(heartbeat_t::STATE_RUNNING);
+    return true;
+  }
+
+  bool waitWhilePaused() {
+    node_.setState(heartbeat_t::STATE_PAUSED, "paused at " + formatSim(model_.timeUs()));
+    while (paused_ && !stopping()) node_.spinOnce(kPauseSpinS);
+    node_.setState(heartbeat_t::STATE_RUNNING);
+    anchorClock();  // realtime: continue from now, do not catch up the paused interval
+    return !stopping();
+  }
+
+  // ------------------------------------------------------------------------------ realtime
+
+  void anchorClock() {
+    anchor_wall_s_ = monotonicNow();
+    anchor_sim_us_ = model_.timeUs();
+  }
+
+  // Serves the bus until CLOCK_MONOTONIC reaches the absolute deadline of sim time t.
+  bool paceTo(SimMicros t) {
+    const double deadline_s = anchor_wall_s_ + microsToSeconds(t - anchor_sim_us_);
+    double now_s = monotonicNow();
+    if (now_s - deadline_s > kMaxLagS) {
+      spdlog::warn("realtime: {:.3f} s behind the wall clock at sim time {}: re-anchoring",
+                   now_s - deadline_s, formatSim(t));
+      anchor_wall_s_ = now_s - microsToSeconds(t - anchor_sim_us_);
+      return true;
+    }
+    while (now_s < deadline_s) {
+      if (stopping()) return false;
+      node_.spinOnce(deadline_s - now_s);
+      now_s = monotonicNow();
+    }
+    return !stopping();
+  }
+
+  // ------------------------------------------------------------------------------ outputs
+
+  void publishTruth() {
+    const attitude_truth_t msg = truthToMessage(model_.truth());
+    const std::string problem = firstContractViolation(msg);
+    if (!problem.empty()) {
+      // The model keeps its state finite; if that ever fails, say so loudly and publish nothing
+      // rather than poison every consumer.
+      node_.setState(heartbeat_t::STATE_ERROR, "truth invalid: " + problem);
+      spdlog::error("not publishing invalid truth at {}: {}", formatSim(msg.header.sim_utime),
+                    problem);
+      return;
+    }
+    node_.publish(kTruthChannel, msg);
+    node_.setSimUtime(msg.header.sim_utime);
+    ++truth_published_;
+  }
+
+  void maybeCheckpoint(SimMicros t) {
+    if (run_dir_.empty() || params_.checkpoint_interval_us <= 0) return;
+    if (t % params_.checkpoint_interval_us != 0 || t == resumed_at_us_) return;
+    Checkpoint checkpoint;
+    checkpoint.state = model_.state();
+    checkpoint.active_command_valid_from = active_valid_from_us_;
+    checkpoint.last_command_instant_seen = last_instant_seen_us_;
+    try {
+      writeCheckpoint(checkpointPath(), checkpoint);
+    } catch (const std::exception& error) {
+      spdlog::error("checkpoint at {} failed: {}", formatSim(t), error.what());
+    }
+  }
+
+  static std::string formatSim(SimMicros t) { return fmt::format("{:.6f} s", microsToSeconds(t)); }
+
+  DynamicsProcessParams params_;
+  ClockMode mode_;
+  LcmNode& node_;
+  RigidBodyModel model_;
+  std::string run_dir_;
+  ActuatorCommand zero_command_;
+
+  std::map<SimMicros, ActuatorCommand> pending_commands_;  // by valid_from, not yet applied
+  SimMicros active_valid_from_us_ = -1;  // valid_from of the command held now; -1: none yet
+  SimMicros last_instant_seen_us_ = -1;  // newest valid_from received (valid or rejected)
+  bool watchdog_tripped_ = false;
+  SimMicros log_complete_us_ = -1;  // newest LOG_PROGRESS.complete_sim_utime; -1: none seen
+  bool paused_ = false;
+  bool control_stop_ = false;
+  SimMicros step_target_us_ = -1;  // SIM_CONTROL step: pause again at this sim time
+  SimMicros resumed_at_us_ = -1;
+  double anchor_wall_s_ = 0.0;  // [s] monotonic wall time of sim time anchor_sim_us_
+  SimMicros anchor_sim_us_ = 0;
+  std::int64_t truth_published_ = 0;
+};
+
+}  // namespace
+}  // namespace attsim::dynamics
+
+int main(int argc, char** argv) {
+  using namespace attsim;
+  CLI::App app{
+      "attsim-dynamics: rigid body + reaction wheels + disturbances; publishes ATT_TRUTH, applies "
+      "ACTUATOR_CMD, owns simulation time"};
+  NodeOptions options;
+  addNodeOptions(app, options);
+  double duration_s = -1.0;
+  bool resume = false;
+  app.add_option("--duration", duration_s, "simulation seconds to run (default: run.duration)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--resume", resume, "continue from the last checkpoint in --run-dir");
+  CLI11_PARSE(app, argc, argv);
+  setupLogging(dynamics::kProcessName, options.log_level);
+
+  dynamics::DynamicsProcessParams params;
+  std::string scenario_url, scenario_prefix;
+  try {
+    const Scenario scenario = Scenario::load(options.scenario_file, options.sets);
+    params = dynamics::dynamicsProcessParamsFromScenario(scenario);
+    scenario_url = scenario.getString("run.lcm_url");
+    scenario_prefix = scenario.getString("run.prefix");
+  } catch (const ScenarioError& error) {
+    std::fprintf(stderr, "%s\n", error.what());
+    return kConfigErrorExitCode;
+  }
+  const ClockMode mode = parseClockMode(options.clock.empty() ? params.clock : options.clock);
+  SimMicros end_us = params.duration_us;
+  if (duration_s >= 0.0) end_us = secondsToMicros(duration_s);
+  if (resume && options.run_dir.empty()) {
+    std::fprintf(stderr, "--resume needs --run-dir (where the checkpoint is)\n");
+    return kConfigErrorExitCode;
+  }
+  if (!options.run_dir.empty()) std::filesystem::create_directories(options.run_dir);
+  if (options.lcm_url.empty()) options.lcm_url = scenario_url;
+  if (options.prefix.empty()) options.prefix = scenario_prefix;
+
+  NodeConfig config = nodeConfigFrom(options, dynamics::kProcessName);
+  config.history_depth = std::max(config.history_depth, dynamics::kTruthHistoryDepth);
+  // Lockstep payloads must not depend on the wall clock, the publisher id included (protocol.md).
+  if (mode == ClockMode::Lockstep) config.publisher_id = options.instance;
+  try {
+    LcmNode node(config);
+    dynamics::DynamicsProcess process(params, mode, node, options.run_dir);
+    if (resume && !process.resume()) return static_cast<int>(dynamics::ExitCode::kFailure);
+    spdlog::info("{} clock, step {} us, truth every {} us, controller {}, until sim {:.3f} s",
+                 toString(mode), params.model.stepUs(), params.truth_period_us,
+                 params.controller_enabled ? "enabled" : "disabled", microsToSeconds(end_us));
+    return static_cast<int>(process.run(end_us));
+  } catch (const NodeError& error) {
+    spdlog::error("{}", error.what());
+    return static_cast<int>(dynamics::ExitCode::kFailure);
+  } catch (const std::exception& error) {
+    spdlog::error("fatal: {}", error.what());
+    return static_cast<int>(dynamics::ExitCode::kFailure);
+  }
+}
