@@ -9,4 +9,8 @@ target_include_directories(attsim_log_commands PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_log_commands PUBLIC attsim_log CLI11::CLI11 PkgConfig::LCM
   PRIVATE attsim_warnings)
 target_link_libraries(attsim PRIVATE attsim_log_commands)
+# run / cmd: launcher, supervisor, isolation, summary (owner: launcher)
+target_sources(attsim PRIVATE run_launcher.cpp run_summary.cpp run_isolation.cpp supervisor.cpp)
+target_link_libraries(attsim PRIVATE attsim_node attsim_scenario attsim_math
+  nlohmann_json::nlohmann_json PkgConfig::LCM)
 add_subdirectory(in_process)  # attsim_in_process: the in-process runner library

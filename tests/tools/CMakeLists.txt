@@ -1,0 +1,22 @@
+# attsim run / cmd (owner: launcher). Each gtest case runs in its own private network namespace.
+add_executable(attsim_test_standin standin_process_main.cpp)
+target_link_libraries(attsim_test_standin PRIVATE attsim_node attsim_scenario attsim_warnings)
+
+add_executable(run_command_tests run_command_test.cpp)
+target_link_libraries(run_command_tests
+  PRIVATE attsim_node nlohmann_json::nlohmann_json GTest::gtest attsim_warnings)
+target_compile_definitions(run_command_tests PRIVATE
+  ATTSIM_BINARY="$<TARGET_FILE:attsim>"
+  ATTSIM_TEST_STANDIN="$<TARGET_FILE:attsim_test_standin>")
+add_dependencies(run_command_tests attsim attsim_test_standin)
+foreach(case
+    StandInRunCompletesAndWritesTheRunDirectory
+    ControllerKilledWithSigkillIsRestartedWithTheNextInstance
+    ProcessFailingUnderPolicyNeverFailsTheRun
+    SigtermToTheLauncherStopsEveryProcessAndWritesTheSummary
+    SigkillOfTheLauncherLeavesNoOrphan
+    BadScenarioFailsNamingTheKeyBeforeStartingAnything)
+  attsim_add_netns_test(NAME RunCommand.${case}
+    COMMAND run_command_tests --gtest_filter=RunCommandTest.${case}
+    TIMEOUT 120 LABELS tools)
+endforeach()

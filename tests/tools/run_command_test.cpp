@@ -1,0 +1,295 @@
+// `attsim run` end to end, with the stand-in process (tests/tools/standin_process_main.cpp) in
+// place of the real components: start-up handshake, run directory, summary, restart policy,
+// no orphans after SIGTERM or SIGKILL of the launcher, bad scenarios. Every test runs inside its
+// own private network namespace (CTest: scripts/netns-run).
+#include <dirent.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/network_namespace.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Wall-time limits. The stand-in dynamics runs at 50x real time, so a 5 s scenario takes ~0.1 s
+// plus start-up (each process's first heartbeat comes on entering its loop: well under 1 s).
+constexpr double kRunTimeoutS = 60.0;
+// A process the kernel signalled (PDEATHSIG) or the launcher stopped is gone within this.
+constexpr double kOrphanGraceS = 5.0;
+
+std::string readFile(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+class RunCommandTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    work_ = fs::temp_directory_path() /
+            ("attsim_run_test_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    fs::remove_all(work_);
+    fs::create_directories(work_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(work_);
+  }
+
+  // Writes a scenario whose processes are stand-ins; extra is appended to each process's line.
+  fs::path writeScenario(const std::string& body) {
+    const fs::path path = work_ / "scenario.yaml";
+    std::ofstream(path) << body;
+    return path;
+  }
+
+  static std::string standinProcesses(const std::string& controller_extra = "",
+                                      const std::string& controller_policy = "on-failure") {
+    const std::string standin = ATTSIM_TEST_STANDIN;
+    return "processes:\n"
+           "  dynamics: {command: [" + standin + ", --role, dynamics, --speed, '50'], restart: never}\n"
+           "  gyro: {command: [" + standin + "]}\n"
+           "  star_tracker: {enabled: false}\n"
+           "  controller: {command: [" + standin + controller_extra + "], restart: " +
+           controller_policy + ", max_restarts: 2}\n"
+           "  logger: {enabled: false}\n";
+  }
+
+  pid_t startAttsim(const std::vector<std::string>& args) {
+    std::vector<std::string> all{ATTSIM_BINARY};
+    all.insert(all.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& arg : all) argv.push_back(arg.data());
+    argv.push_back(nullptr);
+    const std::string out = (work_ / "attsim.stdout").string();
+    const std::string err = (work_ / "attsim.stderr").string();
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) {
+        ::_exit(126);
+      }
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+    return pid;
+  }
+
+  // Exit code, 128 + signal, or -1 after timeout (the launcher is then killed).
+  static int waitExit(pid_t pid, double timeout_s) {
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < deadline) {
+      int status = 0;
+      if (::waitpid(pid, &status, WNOHANG) == pid) {
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, nullptr, 0);
+    return -1;
+  }
+
+  int runAttsim(const std::vector<std::string>& args) {
+    return waitExit(startAttsim(args), kRunTimeoutS);
+  }
+
+  // Live children of the run: every one has "--run-dir RUN_DIR" on its command line.
+  static std::vector<pid_t> processesMentioning(const std::string& run_dir) {
+    const std::string marker = std::string("--run-dir") + '\0' + run_dir;
+    std::vector<pid_t> found;
+    DIR* proc = ::opendir("/proc");
+    if (proc == nullptr) return found;
+    while (const dirent* entry = ::readdir(proc)) {
+      const pid_t pid = static_cast<pid_t>(std::atoi(entry->d_name));
+      if (pid <= 0 || pid == ::getpid()) continue;
+      std::string cmdline = readFile(fs::path("/proc") / entry->d_name / "cmdline");
+      const std::string stat = readFile(fs::path("/proc") / entry->d_name / "stat");
+      if (stat.find(") Z ") != std::string::npos) continue;  // zombie awaiting its reaper
+      if (cmdline.find(marker) != std::string::npos) found.push_back(pid);
+    }
+    ::closedir(proc);
+    return found;
+  }
+
+  static bool waitNoProcessesMentioning(const std::string& run_dir, double timeout_s) {
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    do {
+      if (processesMentioning(run_dir).empty()) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    } while (std::chrono::steady_clock::now() < deadline);
+    return false;
+  }
+
+  static bool waitForFile(const fs::path& path, double timeout_s) {
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (fs::exists(path)) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  }
+
+  nlohmann::json summary(const fs::path& run_dir) {
+    return nlohmann::json::parse(readFile(run_dir / "summary.json"));
+  }
+
+  fs::path work_;
+};
+
+TEST_F(RunCommandTest, StandInRunCompletesAndWritesTheRunDirectory) {
+  const fs::path scenario = writeScenario("run: {duration: 5.0}\n" + standinProcesses());
+  const fs::path run_dir = work_ / "run";
+  ASSERT_EQ(runAttsim({"run", scenario.string(), "--out", run_dir.string(), "--progress", "plain"}),
+            0)
+      << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
+  for (const char* file : {"scenario.yaml", "summary.json", "dynamics.log", "gyro.log",
+                           "controller.log"}) {
+    EXPECT_TRUE(fs::exists(run_dir / file)) << file;
+  }
+  EXPECT_FALSE(fs::exists(run_dir / "logger.log")) << "disabled processes are not started";
+  const nlohmann::json s = summary(run_dir);
+  EXPECT_EQ(s["status"], "complete");
+  EXPECT_EQ(s["clock"], "lockstep");
+  EXPECT_DOUBLE_EQ(s["duration_s"].get<double>(), 5.0);
+  EXPECT_GE(s["sim_time_reached_s"].get<double>(), 5.0);
+  EXPECT_EQ(s["restarts"], 0);
+  for (const char* name : {"dynamics", "gyro", "controller"}) {
+    EXPECT_GE(s["processes"][name]["heartbeats"].get<int>(), 1) << name;
+    EXPECT_EQ(s["processes"][name]["restarts"], 0) << name;
+  }
+  // The resolved scenario is written whole and names the duration the run used.
+  EXPECT_NE(readFile(run_dir / "scenario.yaml").find("duration: 5.0"), std::string::npos);
+  // Every child got the common options, --instance 1 included.
+  const std::string dynamics_log = readFile(run_dir / "dynamics.log");
+  EXPECT_NE(dynamics_log.find("instance 1 pid"), std::string::npos) << dynamics_log;
+  EXPECT_TRUE(processesMentioning(run_dir.string()).empty());
+}
+
+TEST_F(RunCommandTest, ControllerKilledWithSigkillIsRestartedWithTheNextInstance) {
+  const fs::path scenario =
+      writeScenario("run: {duration: 150.0}\n" + standinProcesses(", --kill-self-after, '0.5'"));
+  const fs::path run_dir = work_ / "run";
+  ASSERT_EQ(runAttsim({"run", scenario.string(), "--out", run_dir.string(), "--progress", "none"}),
+            0)
+      << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
+  const nlohmann::json s = summary(run_dir);
+  EXPECT_EQ(s["status"], "complete");
+  EXPECT_EQ(s["restarts"], 1);
+  const nlohmann::json& controller = s["processes"]["controller"];
+  EXPECT_EQ(controller["restarts"], 1);
+  EXPECT_EQ(controller["instances"], 2);
+  ASSERT_GE(controller["exits"].size(), 1U);
+  EXPECT_EQ(controller["exits"][0]["result"], "killed by SIGKILL");
+  EXPECT_NE(readFile(run_dir / "controller.log").find("instance 2 pid"), std::string::npos);
+  EXPECT_NE(readFile(work_ / "attsim.stdout").find("restarted as instance 2"), std::string::npos);
+}
+
+TEST_F(RunCommandTest, ProcessFailingUnderPolicyNeverFailsTheRun) {
+  const fs::path scenario =
+      writeScenario("run: {duration: 600.0}\n" + standinProcesses(", --fail-after, '0.3'", "never"));
+  const fs::path run_dir = work_ / "run";
+  EXPECT_EQ(runAttsim({"run", scenario.string(), "--out", run_dir.string(), "--progress", "none"}),
+            1);
+  const nlohmann::json s = summary(run_dir);
+  EXPECT_EQ(s["status"], "failed");
+  EXPECT_NE(s["reason"].get<std::string>().find("controller"), std::string::npos);
+  EXPECT_EQ(s["processes"]["controller"]["exits"][0]["result"], "exit 3");
+  EXPECT_TRUE(waitNoProcessesMentioning(run_dir.string(), kOrphanGraceS));
+}
+
+TEST_F(RunCommandTest, SigtermToTheLauncherStopsEveryProcessAndWritesTheSummary) {
+  const fs::path scenario = writeScenario("run: {duration: 100000.0}\n" + standinProcesses());
+  const fs::path run_dir = work_ / "run";
+  const pid_t launcher =
+      startAttsim({"run", scenario.string(), "--out", run_dir.string(), "--progress", "none"});
+  ASSERT_TRUE(waitForFile(run_dir / "dynamics.log", kRunTimeoutS));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_EQ(processesMentioning(run_dir.string()).size(), 3U);
+  ::kill(launcher, SIGTERM);
+  EXPECT_EQ(waitExit(launcher, kRunTimeoutS), 130);
+  EXPECT_TRUE(waitNoProcessesMentioning(run_dir.string(), kOrphanGraceS));
+  const nlohmann::json s = summary(run_dir);
+  EXPECT_EQ(s["status"], "interrupted");
+  EXPECT_EQ(s["reason"], "SIGTERM");
+}
+
+TEST_F(RunCommandTest, SigkillOfTheLauncherLeavesNoOrphan) {
+  const fs::path scenario = writeScenario("run: {duration: 100000.0}\n" + standinProcesses());
+  const fs::path run_dir = work_ / "run";
+  const pid_t launcher =
+      startAttsim({"run", scenario.string(), "--out", run_dir.string(), "--progress", "none"});
+  ASSERT_TRUE(waitForFile(run_dir / "dynamics.log", kRunTimeoutS));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_EQ(processesMentioning(run_dir.string()).size(), 3U);
+  ::kill(launcher, SIGKILL);
+  EXPECT_EQ(waitExit(launcher, kRunTimeoutS), 128 + SIGKILL);
+  // PR_SET_PDEATHSIG: the kernel sends SIGTERM to every child when the launcher dies.
+  EXPECT_TRUE(waitNoProcessesMentioning(run_dir.string(), kOrphanGraceS));
+}
+
+TEST_F(RunCommandTest, BadScenarioFailsNamingTheKeyBeforeStartingAnything) {
+  struct Case {
+    std::string yaml;
+    std::string key;
+  };
+  // Stand-in processes, so that only the broken key can be wrong whatever is built.
+  const std::string processes = standinProcesses();
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string text = processes;
+    text.replace(text.find(from), from.size(), to);
+    return text;
+  };
+  const std::vector<Case> cases{
+      {"sensors:\n  gyro: {rate_hz: -5.0}\n" + processes, "sensors.gyro.rate_hz"},
+      {"run: {durration: 5.0}\n" + processes, "run.durration"},
+      {replaced("controller: {command: [" + std::string(ATTSIM_TEST_STANDIN),
+                "controller: {command: [no-such-attsim-program"),
+       "processes.controller.command"},
+      {replaced("controller: {command: [" + std::string(ATTSIM_TEST_STANDIN) + "], restart: on-failure",
+                "controller: {command: [" + std::string(ATTSIM_TEST_STANDIN) + "], restart: sometimes"),
+       "processes.controller.restart"},
+  };
+  for (const auto& c : cases) {
+    const fs::path scenario = writeScenario(c.yaml);
+    const fs::path run_dir = work_ / "never_created";
+    EXPECT_EQ(runAttsim({"run", scenario.string(), "--out", run_dir.string()}), 2) << c.yaml;
+    const std::string err = readFile(work_ / "attsim.stderr");
+    EXPECT_NE(err.find(c.key), std::string::npos) << err;
+    EXPECT_NE(err.find(scenario.string()), std::string::npos) << "names the file: " << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << "one line: " << err;
+    EXPECT_FALSE(fs::exists(run_dir)) << "nothing is created or started: " << c.yaml;
+  }
+  // A bad --set names the override.
+  const fs::path run_dir = work_ / "never_created";
+  const fs::path good = writeScenario(processes);
+  EXPECT_EQ(runAttsim({"run", good.string(), "--set", "controller.rate_hz=-5", "--out",
+                       run_dir.string()}),
+            2);
+  EXPECT_NE(readFile(work_ / "attsim.stderr").find("controller.rate_hz"), std::string::npos);
+  EXPECT_FALSE(fs::exists(run_dir));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  attsim::requirePrivateNetworkNamespaceOrExit("attsim_run_command_tests");
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}

@@ -1,0 +1,230 @@
+#include "tools/run_summary.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <set>
+
+#include "attsim/attitude_estimate_t.hpp"
+#include "attsim/attitude_reference_t.hpp"
+#include "attsim/attitude_truth_t.hpp"
+#include "core/quaternion.hpp"
+
+namespace attsim::tools {
+
+namespace {
+
+constexpr double kDegPerRad = 180.0 / M_PI;
+constexpr double kSecondsPerMicro = 1e-6;
+
+std::int64_t readBigEndian64(const std::uint8_t* bytes) {
+  std::uint64_t value = 0;
+  for (int i = 0; i < 8; ++i) value = (value << 8) | bytes[i];
+  return static_cast<std::int64_t>(value);
+}
+
+template <class Msg>
+bool decodeEvent(const lcm::LogEvent& event, Msg* msg) {
+  try {
+    return msg->decode(event.data, 0, static_cast<int>(event.datalen)) ==
+           static_cast<int>(event.datalen);
+  } catch (const std::exception&) {
+    return false;  // a corrupt length field throws in generated decode
+  }
+}
+
+struct StreamSeqs {
+  std::set<std::int64_t> seqs;
+  std::int64_t duplicates = 0;
+};
+
+struct ChannelTally {
+  std::int64_t messages = 0;
+  std::map<std::int64_t, StreamSeqs> by_publisher;
+  std::int64_t first_sim_utime = INT64_MAX;
+  std::int64_t last_sim_utime = INT64_MIN;
+  std::int64_t undecodable = 0;  // shorter than a header
+};
+
+// Angle series against truth at equal sim_utime (both are published on the truth grid).
+struct TimedAngle {
+  double t_s;
+  double angle_deg;
+};
+
+nlohmann::json segmentStats(const std::vector<TimedAngle>& series, const ScheduleSegment& segment) {
+  std::vector<double> values;
+  double settled_at_s = segment.start_s;  // first sample below threshold after the last above
+  bool above = false;
+  for (const auto& sample : series) {
+    if (sample.t_s < segment.start_s || sample.t_s >= segment.end_s) continue;
+    values.push_back(sample.angle_deg);
+    if (sample.angle_deg >= kSettleThresholdDeg) {
+      above = true;
+    } else if (above) {
+      above = false;
+      settled_at_s = sample.t_s;
+    }
+  }
+  nlohmann::json stats = seriesStats(values);
+  if (!values.empty()) {
+    stats["settled"] = !above;
+    stats["settle_time_s"] =
+        above ? nlohmann::json(nullptr) : nlohmann::json(settled_at_s - segment.start_s);
+  }
+  return stats;
+}
+
+}  // namespace
+
+bool readRawHeader(const void* data, std::size_t size, RawHeader* out) {
+  constexpr std::size_t kFingerprintBytes = 8;
+  constexpr std::size_t kHeaderBytes = 4 * 8;
+  if (size < kFingerprintBytes + kHeaderBytes) return false;
+  const auto* bytes = static_cast<const std::uint8_t*>(data) + kFingerprintBytes;
+  out->utime = readBigEndian64(bytes);
+  out->sim_utime = readBigEndian64(bytes + 8);
+  out->seq = readBigEndian64(bytes + 16);
+  out->publisher_id = readBigEndian64(bytes + 24);
+  return true;
+}
+
+nlohmann::json seriesStats(std::vector<double> values) {
+  nlohmann::json stats;
+  stats["count"] = values.size();
+  if (values.empty()) return stats;
+  double sum = 0.0;
+  double sum_sq = 0.0;
+  for (double v : values) {
+    sum += v;
+    sum_sq += v * v;
+  }
+  const double n = static_cast<double>(values.size());
+  stats["final"] = values.back();
+  stats["mean"] = sum / n;
+  stats["rms"] = std::sqrt(sum_sq / n);
+  std::sort(values.begin(), values.end());
+  // Nearest-rank percentile.
+  const auto rank = static_cast<std::size_t>(std::ceil(0.95 * n));
+  stats["p95"] = values[std::min(values.size() - 1, rank == 0 ? 0 : rank - 1)];
+  stats["max"] = values.back();
+  return stats;
+}
+
+nlohmann::json summarizeLog(const std::string& log_path, const std::string& prefix,
+                            const std::vector<ScheduleSegment>& segments) {
+  lcm::LogFile log(log_path, "r");
+  if (!log.good()) return {{"error", "cannot read " + log_path}};
+
+  std::map<std::string, ChannelTally> channels;
+  std::map<std::int64_t, Quaternion> truth_by_time;  // sim_utime -> q_ib
+  std::vector<std::pair<std::int64_t, Quaternion>> references;
+  std::vector<std::pair<std::int64_t, Quaternion>> estimates;
+  const std::string truth_channel = prefix + "ATT_TRUTH";
+  const std::string reference_channel = prefix + "ATT_REFERENCE";
+  const std::string estimate_channel = prefix + "ATT_ESTIMATE";
+  std::int64_t events = 0;
+
+  for (const lcm::LogEvent* event = log.readNextEvent(); event != nullptr;
+       event = log.readNextEvent()) {
+    ++events;
+    ChannelTally& tally = channels[event->channel];
+    ++tally.messages;
+    RawHeader header;
+    if (!readRawHeader(event->data, static_cast<std::size_t>(event->datalen), &header)) {
+      ++tally.undecodable;
+      continue;
+    }
+    StreamSeqs& stream = tally.by_publisher[header.publisher_id];
+    if (!stream.seqs.insert(header.seq).second) ++stream.duplicates;
+    tally.first_sim_utime = std::min(tally.first_sim_utime, header.sim_utime);
+    tally.last_sim_utime = std::max(tally.last_sim_utime, header.sim_utime);
+
+    if (event->channel == truth_channel) {
+      attitude_truth_t truth{};
+      if (decodeEvent(*event, &truth)) {
+        truth_by_time[truth.header.sim_utime] = Quaternion::fromArray(truth.q_ib);
+      }
+    } else if (event->channel == reference_channel) {
+      attitude_reference_t reference{};
+      if (decodeEvent(*event, &reference)) {
+        references.emplace_back(reference.header.sim_utime, Quaternion::fromArray(reference.q_ib));
+      }
+    } else if (event->channel == estimate_channel) {
+      attitude_estimate_t estimate{};
+      if (decodeEvent(*event, &estimate)) {
+        estimates.emplace_back(estimate.header.sim_utime, Quaternion::fromArray(estimate.q_ib));
+      }
+    }
+  }
+
+  nlohmann::json summary;
+  summary["events"] = events;
+  nlohmann::json& channel_json = summary["channels"];
+  channel_json = nlohmann::json::object();
+  for (const auto& [name, tally] : channels) {
+    std::int64_t gaps = 0;
+    std::int64_t duplicates = 0;
+    for (const auto& [publisher, stream] : tally.by_publisher) {
+      // Everything between the first and the last seq logged should be there.
+      if (!stream.seqs.empty()) {
+        gaps += (*stream.seqs.rbegin() - *stream.seqs.begin() + 1) -
+                static_cast<std::int64_t>(stream.seqs.size());
+      }
+      duplicates += stream.duplicates;
+    }
+    nlohmann::json entry{{"messages", tally.messages},
+                         {"publishers", tally.by_publisher.size()},
+                         {"seq_gaps", gaps},
+                         {"duplicates", duplicates}};
+    if (tally.undecodable > 0) entry["undecodable"] = tally.undecodable;
+    if (tally.last_sim_utime >= tally.first_sim_utime) {
+      const double span_s =
+          static_cast<double>(tally.last_sim_utime - tally.first_sim_utime) * kSecondsPerMicro;
+      entry["first_sim_s"] = static_cast<double>(tally.first_sim_utime) * kSecondsPerMicro;
+      entry["last_sim_s"] = static_cast<double>(tally.last_sim_utime) * kSecondsPerMicro;
+      // Per second of simulation time: the rate the schedule asked for, whatever the clock mode.
+      const double distinct =
+          tally.by_publisher.empty() ? 0.0
+                                     : static_cast<double>(tally.messages - duplicates);
+      if (span_s > 0.0 && distinct > 1.0) entry["rate_sim_hz"] = (distinct - 1.0) / span_s;
+    }
+    channel_json[name] = entry;
+  }
+
+  auto againstTruth = [&](const std::vector<std::pair<std::int64_t, Quaternion>>& series) {
+    std::vector<TimedAngle> out;
+    for (const auto& [sim_utime, q] : series) {
+      const auto truth = truth_by_time.find(sim_utime);
+      if (truth == truth_by_time.end() || !q.allFinite() || q.norm() < 0.5) continue;
+      out.push_back({static_cast<double>(sim_utime) * kSecondsPerMicro,
+                     angleBetween(truth->second, q.normalized()) * kDegPerRad});
+    }
+    std::sort(out.begin(), out.end(),
+              [](const TimedAngle& a, const TimedAngle& b) { return a.t_s < b.t_s; });
+    return out;
+  };
+  const std::vector<TimedAngle> pointing = againstTruth(references);
+  const std::vector<TimedAngle> estimation = againstTruth(estimates);
+  auto values = [](const std::vector<TimedAngle>& series) {
+    std::vector<double> out;
+    for (const auto& sample : series) out.push_back(sample.angle_deg);
+    return out;
+  };
+  summary["pointing_error_deg"] = seriesStats(values(pointing));
+  summary["estimation_error_deg"] = seriesStats(values(estimation));
+  summary["settle_threshold_deg"] = kSettleThresholdDeg;
+  nlohmann::json& segment_json = summary["segments"];
+  segment_json = nlohmann::json::array();
+  for (const auto& segment : segments) {
+    segment_json.push_back({{"verb", segment.verb},
+                            {"start_s", segment.start_s},
+                            {"end_s", segment.end_s},
+                            {"pointing_error_deg", segmentStats(pointing, segment)},
+                            {"estimation_error_deg", segmentStats(estimation, segment)}});
+  }
+  return summary;
+}
+
+}  // namespace attsim::tools

@@ -1,0 +1,46 @@
+// What `attsim run` writes into summary.json about the simulation itself, computed from the
+// run's event log (log.lcm): per-channel message counts and sequence gaps, pointing error
+// (truth vs reference) and estimation error (truth vs estimate), per schedule segment with a
+// settle time. No LCM transport here (lcm::LogFile only).
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace attsim::tools {
+
+// The pointing error counts as settled once it stays below this to the end of a segment. 0.1° is
+// well above the MEKF's steady pointing noise with the default sensors (arcseconds) and well
+// below a slew's error, so it marks the end of a manoeuvre without noise crossings.
+constexpr double kSettleThresholdDeg = 0.1;
+
+struct ScheduleSegment {
+  double start_s = 0.0;  // [s] sim time the command takes effect
+  double end_s = 0.0;    // [s] next command or end of run
+  std::string verb;      // detumble, slew, hold, track, idle
+};
+
+// The header every attsim message starts with, read straight from the encoded bytes: LCM
+// encodes a nested struct without its fingerprint, so after the outer type's 8-byte
+// fingerprint come utime, sim_utime, seq, publisher_id as big-endian int64 for every type.
+struct RawHeader {
+  std::int64_t utime = 0;
+  std::int64_t sim_utime = 0;
+  std::int64_t seq = 0;
+  std::int64_t publisher_id = 0;
+};
+bool readRawHeader(const void* data, std::size_t size, RawHeader* out);
+
+// Summary of log_path. prefix: the run's channel prefix. Returns {"error": ...} when the log
+// cannot be read. Fields: channels{NAME: {messages, publishers, seq_gaps, duplicates,
+// first_sim_s, last_sim_s, rate_hz}}, pointing_error_deg{...}, estimation_error_deg{...},
+// segments[...] (see run_summary.cpp).
+nlohmann::json summarizeLog(const std::string& log_path, const std::string& prefix,
+                            const std::vector<ScheduleSegment>& segments);
+
+// Statistics of a series of values: count, mean, rms, p95, max, final.
+nlohmann::json seriesStats(std::vector<double> values);
+
+}  // namespace attsim::tools
