@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "attsim/heartbeat_t.hpp"
 #include "attsim/scenario_t.hpp"
 #include "logger/log_event_format.hpp"
 #include "logger/log_file.hpp"
@@ -50,6 +51,7 @@ LogSummary summarizeLog(const std::string& path) {
   std::map<std::string, ChannelSummary> channels;
   std::map<std::string, std::set<std::int64_t>> publishers;
   SequenceTracker tracker(/*owed_from_seq0=*/false);
+  std::map<std::pair<std::string, std::string>, SequenceTracker> heartbeat_streams;
   LoggedEvent event;
   while (reader.next(&event)) {
     if (summary.events == 0) {
@@ -88,13 +90,26 @@ LogSummary summarizeLog(const std::string& path) {
     }
     summary.last_sim_utime = std::max(summary.last_sim_utime, header.sim_utime);
     publishers[event.channel].insert(header.publisher_id);
-    tracker.observe(event.channel, header.publisher_id, header.seq, header.sim_utime,
-                    isScheduledType(header.fingerprint));
+    // Sequence gaps: the simulation-time streams, and heartbeats per process. Other channels
+    // (RESEND, commands) have many publishers that share a publisher_id in lockstep.
+    if (isScheduledType(header.fingerprint)) {
+      tracker.observe(event.channel, header.publisher_id, header.seq, header.sim_utime, true);
+    } else if (header.fingerprint == heartbeat_t::getHash()) {
+      heartbeat_t heartbeat;
+      if (heartbeat.decode(event.data.data(), 0, static_cast<int>(event.data.size())) > 0) {
+        heartbeat_streams[{event.channel, heartbeat.process}].observe(
+            event.channel, header.publisher_id, header.seq, header.sim_utime, false);
+      }
+    }
   }
   summary.duration_s = static_cast<double>(summary.last_utime - summary.first_utime) * 1e-6;
   for (const auto& [key, stream] : tracker.streams()) {
     channels[key.first].seq_gaps += stream.missingNow();
     channels[key.first].duplicates += stream.duplicates;
+  }
+  for (const auto& [key, process_tracker] : heartbeat_streams) {
+    channels[key.first].seq_gaps += process_tracker.totalMissingNow();
+    channels[key.first].duplicates += process_tracker.totalDuplicates();
   }
   for (auto& [name, channel] : channels) {
     channel.publishers = static_cast<std::int64_t>(publishers[name].size());

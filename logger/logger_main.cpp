@@ -199,11 +199,14 @@ class Recorder {
   }
 
   void record(const lcm::ReceiveBuffer& rbuf, const std::string& channel) {
+    // Only the simulation-time streams are sequenced: in lockstep every process publishes
+    // HEARTBEAT and RESEND with the same publisher_id (--instance), so seq numbers on those
+    // channels collide and say nothing about loss; they are written as they come.
     attsim::logger::PayloadHeader header;
-    if (attsim::logger::peekAttsimHeader(rbuf.data, rbuf.data_size, &header)) {
-      const auto verdict =
-          tracker_.observe(channel, header.publisher_id, header.seq, header.sim_utime,
-                           attsim::logger::isScheduledType(header.fingerprint));
+    if (attsim::logger::peekAttsimHeader(rbuf.data, rbuf.data_size, &header) &&
+        attsim::logger::isScheduledType(header.fingerprint)) {
+      const auto verdict = tracker_.observe(channel, header.publisher_id, header.seq,
+                                            header.sim_utime, /*scheduled=*/true);
       // A resent copy (or a duplicate datagram) of a seq already on disk is not written twice.
       if (verdict == SequenceTracker::Verdict::kDuplicate) return;
     }

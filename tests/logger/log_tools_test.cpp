@@ -10,6 +10,7 @@
 
 #include "attsim/attitude_truth_t.hpp"
 #include "attsim/gyro_t.hpp"
+#include "attsim/heartbeat_t.hpp"
 #include "attsim/scenario_t.hpp"
 #include "core/random.hpp"
 #include "logger/log_file.hpp"
@@ -237,6 +238,29 @@ TEST(LogTools, SummaryCountsRatesSimSpanAndGapsPerChannel) {
   EXPECT_NEAR(gyro.rate_hz, 496.0 / 9.98, kRateTolerance);
   EXPECT_NE(formatLogSummary(summary).find("attsim.gyro_t"), std::string::npos);
   EXPECT_NE(logSummaryJson(summary).find("\"seq_gaps\": 3"), std::string::npos);
+}
+
+TEST(LogTools, LockstepHeartbeatsSharingAPublisherIdAreNotMistakenForDuplicates) {
+  // In lockstep every process publishes with publisher_id = --instance (1): heartbeats of
+  // different processes carry the same (channel, publisher_id, seq).
+  const std::string log_path = makeTempDir() + "/log.lcm";
+  {
+    LogFileWriter writer(log_path, 0);
+    for (int k = 0; k < 10; ++k) {
+      for (const char* process : {"attsim-gyro", "attsim-dynamics"}) {
+        heartbeat_t heartbeat{};
+        heartbeat.header.seq = k;
+        heartbeat.header.publisher_id = 1;
+        heartbeat.process = process;
+        writeEvent(writer, "HEARTBEAT", heartbeat, k);
+      }
+    }
+  }
+  const LogSummary summary = summarizeLog(log_path);
+  ASSERT_EQ(summary.channels.size(), 1u);
+  EXPECT_EQ(summary.channels[0].count, 20);
+  EXPECT_EQ(summary.channels[0].duplicates, 0);
+  EXPECT_EQ(summary.channels[0].seq_gaps, 0);
 }
 
 }  // namespace

@@ -79,14 +79,13 @@ case "$case_name" in
     start_logger "$work/log.lcm" --clock realtime
     "$publisher" --lcm-url "$url" --count 3000 --rate 3000 --linger 0.3
     stop_logger
-    missing=$(grep -o "missing in log [0-9]*" "$work/logger.err" | tail -1 | awk '{print $4}')
+    missing=$(grep "GYRO publisher" "$work/logger.err" | grep -o "missing [0-9]*" | awk '{print $2}')
     "$cli" log info --json "$work/log.lcm" > "$work/info.json"
     gaps=$(channel_field "$work/info.json" GYRO seq_gaps)
     count=$(channel_field "$work/info.json" GYRO count)
     check "GYRO gaps seen under 5 % loss" "$gaps" -gt 0
     check "GYRO count + gaps" "$((count + gaps))" -le 3000
-    total_gaps=$(jq -r .seq_gaps "$work/info.json")
-    check "logger's missing count equals log info's gaps" "$missing" -eq "$total_gaps"
+    check "logger's GYRO missing count equals log info's" "$missing" -eq "$gaps"
     ;;
   KillNineLeavesEverythingUpToTheLastFlushReadable)
     start_logger "$work/log.lcm" --clock realtime --flush-interval 50
