@@ -82,7 +82,9 @@ sensors:
     sigma_cross_arcsec: 5              # [arcsec] 1-sigma noise about the two cross-boresight axes
     sigma_roll_arcsec: 40              # [arcsec] 1-sigma noise about the boresight (roll)
     latency: 0.0                       # [s] exposure to publication delay
-    q_bs: [0, 0, 0, 1]                 # [-] sensor -> body mounting quaternion
+    q_bs: [1, 0, 0, 0]                 # [-] sensor -> body mounting quaternion: 180° about body x, so the
+                                       #     boresight (sensor +z) looks along body -z, at zenith while nadir
+                                       #     tracking points body +z down (along +z the Earth would blind it)
     boresight_s: [0, 0, 1]             # [-] boresight, sensor frame
     dropout_probability: 0.0           # [-] probability in [0, 1] that a sample is lost
     sun_exclusion_deg: 30              # [deg] no solution when the Sun is closer to the boresight; 0 = off

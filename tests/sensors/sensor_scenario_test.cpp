@@ -40,7 +40,7 @@ TEST(SensorScenario, DefaultScenarioGivesTheModelDefaults) {
   expectRelNear(tracker.sigma_cross_rad, tracker_default.sigma_cross_rad, "sigma_cross");
   expectRelNear(tracker.sigma_roll_rad, tracker_default.sigma_roll_rad, "sigma_roll");
   EXPECT_DOUBLE_EQ(tracker.latency_s, tracker_default.latency_s);
-  EXPECT_EQ(tracker.q_bs.coeffs(), tracker_default.q_bs.coeffs());
+  EXPECT_EQ(tracker.q_bs.coeffs(), Quaternion(1, 0, 0, 0).coeffs());  // default.yaml: boresight -z
   EXPECT_EQ(tracker.boresight_s, tracker_default.boresight_s);
   EXPECT_DOUBLE_EQ(tracker.dropout_probability, tracker_default.dropout_probability);
   expectRelNear(tracker.sun_exclusion_rad, tracker_default.sun_exclusion_rad, "sun");
