@@ -381,7 +381,12 @@ void LcmNode::handleResendRequest(const lcm::ReceiveBuffer& rbuf, const std::str
     }
     return;
   }
-  if (request.header.publisher_id == publisher_id_) return;  // our own request, looped back
+  // Our own request, looped back. With deterministic ids (lockstep: --instance) two processes
+  // may share a publisher_id, so the requester's name must match too.
+  if (request.header.publisher_id == publisher_id_ &&
+      request.requester == config_.prefix + config_.process_name) {
+    return;
+  }
   auto found = histories_.find(request.channel);
   if (found == histories_.end()) return;  // not ours to answer
   History& history = found->second;

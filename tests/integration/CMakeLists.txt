@@ -31,4 +31,5 @@ add_test(NAME LcmNodeIntegration.ProgramsRefuseToRunOnTheHostNetwork
 set_tests_properties(LcmNodeIntegration.ProgramsRefuseToRunOnTheHostNetwork PROPERTIES
   LABELS integration SKIP_RETURN_CODE 77)
 include(${CMAKE_CURRENT_SOURCE_DIR}/sensors_processes.cmake)  # attsim-gyro / attsim-star-tracker
+include(${CMAKE_CURRENT_SOURCE_DIR}/dynamics_process.cmake)  # attsim-dynamics process tests (dynproc)
 include(${CMAKE_CURRENT_SOURCE_DIR}/closed_loop_tests.cmake)  # closed loop: in-process runner and real processes (ctrlproc)
