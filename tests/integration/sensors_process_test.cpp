@@ -495,6 +495,9 @@ TEST(SensorProcesses, NanAndMalformedTruthAreCountedAndSurvived) {
       << bench.heartbeats["attsim-gyro"].decode_errors << "; tracker rejected "
       << bench.heartbeats["attsim-star-tracker"].rejected << " decode_errors "
       << bench.heartbeats["attsim-star-tracker"].decode_errors;
+  // The heartbeat's main output is the sensor's own at its configured rate.
+  EXPECT_DOUBLE_EQ(bench.heartbeats["attsim-gyro"].configured_rate_hz, 10.0);
+  EXPECT_DOUBLE_EQ(bench.heartbeats["attsim-star-tracker"].configured_rate_hz, 5.0);
   EXPECT_TRUE(gyro.poll() == std::nullopt) << "attsim-gyro died";
   EXPECT_TRUE(tracker.poll() == std::nullopt) << "attsim-star-tracker died";
   EXPECT_EQ(terminate(gyro, bench), std::optional<int>(0));

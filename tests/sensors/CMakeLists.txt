@@ -7,6 +7,6 @@ gtest_discover_tests(sensors_tests)
 
 # The sensor processes' sampling schedule and message mapping (sensors/sensor_messages), no LCM.
 add_executable(sensor_process_schedule_tests sensor_process_schedule_test.cpp)
-target_link_libraries(sensor_process_schedule_tests PRIVATE attsim_sensor_messages
+target_link_libraries(sensor_process_schedule_tests PRIVATE attsim_sensor_messages attsim_sensor_config
                                                             GTest::gtest_main attsim_warnings)
 gtest_discover_tests(sensor_process_schedule_tests)

@@ -11,7 +11,9 @@
 #include "attsim/gyro_t.hpp"
 #include "attsim/star_tracker_t.hpp"
 #include "core/message_checks.hpp"
+#include "core/scenario.hpp"
 #include "sensors/sensor_messages.hpp"
+#include "sensors/sensor_scenario.hpp"
 
 namespace attsim {
 namespace {
@@ -193,6 +195,31 @@ TEST(SensorMessages, SamplesRoundTripThroughTheirMessages) {
   EXPECT_EQ(s2.exposure_sim_utime, 200'000);
   EXPECT_EQ(s2.available_sim_utime, 210'000);
   EXPECT_LT(attitudeErrorVector(s.q_ib, s2.q_ib).norm(), 1e-15);  // same attitude (q ~ -q)
+}
+
+// The default mounting (scenarios/default.yaml): nadir tracking points body +z at nadir, so a
+// boresight along body +z would stare at the Earth; the default q_bs (180 deg about x) looks
+// along body -z, at zenith, where neither the Earth nor its 20 deg margin can reach.
+TEST(DefaultScenario, StarTrackerSeesTheSkyDuringNadirTracking) {
+  const Scenario scenario = Scenario::load("");
+  const StarTrackerParams params = starTrackerParamsFromScenario(scenario);
+  const StarTrackerModel tracker(params, kSeed);
+  const double radius_m = 6378137.0 + scenario.getDouble("orbit.altitude");
+  for (double phase = 0.0; phase < 6.3; phase += 0.5) {
+    const Vec3 position_i = radius_m * Vec3(std::cos(phase), 0.0, std::sin(phase));
+    // Body +z along nadir -r, body x along the orbit track: a rotation with R_ib e_z = -r/|r|.
+    const Vec3 z_i = -position_i.normalized();
+    const Vec3 x_i = Vec3(-std::sin(phase), 0.0, std::cos(phase));
+    Mat3 r_ib;
+    r_ib << x_i, z_i.cross(x_i), z_i;
+    const Quaternion q_ib = Quaternion::fromRotationMatrix(r_ib);
+    ASSERT_LT((q_ib.rotate(Vec3::UnitZ()) - z_i).norm(), 1e-12);
+    EXPECT_NEAR(tracker.nadirAngle(q_ib, position_i), M_PI, 1e-9);  // boresight at zenith
+    EXPECT_FALSE(tracker.earthExcluded(q_ib, position_i)) << "phase " << phase;
+    StarTrackerParams along_plus_z = params;
+    along_plus_z.q_bs = Quaternion::identity();
+    EXPECT_TRUE(StarTrackerModel(along_plus_z, kSeed).earthExcluded(q_ib, position_i));
+  }
 }
 
 }  // namespace
