@@ -15,7 +15,8 @@ foreach(case
     BadCommandsAreRejectedCountedAndTheLastValidCommandStays
     LockstepStallIsReportedAndSigtermStopsCleanly
     ResumeContinuesFromTheCheckpointNotFromZero
-    SimControlPausesStepsResumesAndStops)
+    SimControlPausesStepsResumesAndStops
+    LockstepStaysWithinTheLoggerWindowOnceLogProgressIsSeen)
   attsim_add_netns_test(NAME DynamicsProcess.${case}
     COMMAND dynamics_process_tests --gtest_filter=DynamicsProcess.${case}
     TIMEOUT 90 LABELS integration)

@@ -26,6 +26,7 @@
 #include "attsim/actuator_command_t.hpp"
 #include "attsim/attitude_truth_t.hpp"
 #include "attsim/heartbeat_t.hpp"
+#include "attsim/log_progress_t.hpp"
 #include "attsim/sim_control_t.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
@@ -597,6 +598,49 @@ processes:
   EXPECT_GT(observer.truths().back().header.sim_utime, paused_at + 300000);
   control(sim_control_t::ACTION_STOP);
   EXPECT_EQ(observer.waitFor(dynamics, kStopTimeoutS), std::optional<int>(0));
+}
+
+TEST_F(DynamicsProcess, LockstepStaysWithinTheLoggerWindowOnceLogProgressIsSeen) {
+  // protocol.md: with processes.logger.enabled the dynamics stays at most 2 s of sim time ahead
+  // of LOG_PROGRESS.complete_sim_utime (dynamics_main.cpp kLoggerWindowUs). Before any
+  // LOG_PROGRESS it runs free (a logger that never reports must not stall the run).
+  constexpr SimMicros kWindowUs = 2 * kMicrosPerSecond;
+  const std::string scenario = writeScenario("logger", R"(
+run: {duration: 5000.0, clock: lockstep}
+processes:
+  controller: {enabled: false}
+  logger: {enabled: true}
+)");
+  Observer observer;
+  auto progress = [&](SimMicros complete_us) {
+    log_progress_t msg{};
+    msg.header.sim_utime = complete_us;
+    msg.complete_sim_utime = complete_us;
+    observer.node().publish("LOG_PROGRESS", msg);
+  };
+  ChildProcess dynamics(dynamicsArgs(scenario, {}), log("dynamics"));
+  ASSERT_TRUE(observer.spinUntil([&] { return !observer.truths().empty(); }, kRunTimeoutS));
+  // "Complete up to 0 s": it stops wherever it is (already beyond the window).
+  SimMicros reached = -1;
+  for (int i = 0; i < 50; ++i) {
+    progress(0);
+    observer.spinFor(0.1);
+    const SimMicros now = observer.truths().back().header.sim_utime;
+    if (now == reached) break;
+    reached = now;
+  }
+  ASSERT_LT(reached, 5000 * kMicrosPerSecond) << "finished before LOG_PROGRESS was seen";
+  observer.spinFor(0.3);
+  ASSERT_EQ(observer.truths().back().header.sim_utime, reached) << "it must hold still";
+  const SimMicros complete = reached + kMicrosPerSecond;
+  progress(complete);
+  ASSERT_TRUE(observer.spinUntil(
+      [&] { return observer.truths().back().header.sim_utime >= complete + kWindowUs; }, 5.0));
+  observer.spinFor(0.3);
+  EXPECT_EQ(observer.truths().back().header.sim_utime, complete + kWindowUs)
+      << "advances exactly to the end of the window";
+  dynamics.signal(SIGTERM);
+  EXPECT_EQ(observer.waitFor(dynamics, kStopTimeoutS), std::optional<int>(0)) << dynamics.log();
 }
 
 }  // namespace
