@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -83,8 +84,11 @@ LogSummary summarizeLog(const std::string& path) {
         summary.attsim_version = scenario.attsim_version;
       }
     }
-    if (channel.first_sim_utime < 0) channel.first_sim_utime = header.sim_utime;
-    channel.last_sim_utime = header.sim_utime;
+    // min and max, not first and last logged: resent copies arrive late.
+    if (channel.first_sim_utime < 0 || header.sim_utime < channel.first_sim_utime) {
+      channel.first_sim_utime = header.sim_utime;
+    }
+    channel.last_sim_utime = std::max(channel.last_sim_utime, header.sim_utime);
     if (summary.first_sim_utime < 0 || header.sim_utime < summary.first_sim_utime) {
       summary.first_sim_utime = header.sim_utime;
     }

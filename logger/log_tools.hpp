@@ -17,8 +17,8 @@ struct ChannelSummary {
   std::int64_t payload_bytes = 0;  // [B]
   std::int64_t first_utime = 0;    // [us since Unix epoch] first event's log timestamp
   std::int64_t last_utime = 0;     // [us since Unix epoch]
-  std::int64_t first_sim_utime = -1;  // [us] -1: no attsim header on this channel
-  std::int64_t last_sim_utime = -1;   // [us]
+  std::int64_t first_sim_utime = -1;  // [us] smallest header.sim_utime; -1: no attsim header
+  std::int64_t last_sim_utime = -1;   // [us] largest header.sim_utime
   double rate_hz = 0.0;          // [Hz] (count - 1) / log-time span
   double sim_rate_hz = 0.0;      // [Hz] (count - 1) / sim-time span (0 when no sim time)
   std::int64_t publishers = 0;   // [-] distinct header.publisher_id

@@ -23,3 +23,13 @@ foreach(case
       $<TARGET_FILE:attsim_log_test_publisher>
     TIMEOUT 60 LABELS integration logger)
 endforeach()
+# The same guarantee with the real simulation processes (full-speed lockstep, datagram loss).
+if(TARGET attsim-dynamics AND TARGET attsim-gyro AND TARGET attsim-star-tracker)
+  attsim_add_netns_test(NAME LoggerProcess.FullSpeedLockstepRunOfDynamicsAndSensorsHasZeroGaps
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/logger_process_test.sh
+      FullSpeedLockstepRunOfDynamicsAndSensorsHasZeroGaps
+      $<TARGET_FILE:attsim-logger> $<TARGET_FILE:attsim_log_cli>
+      $<TARGET_FILE:attsim_log_test_publisher> $<TARGET_FILE:attsim-dynamics>
+      $<TARGET_FILE:attsim-gyro> $<TARGET_FILE:attsim-star-tracker>
+    TIMEOUT 90 LABELS integration logger)
+endif()

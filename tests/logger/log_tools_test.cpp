@@ -210,6 +210,7 @@ TEST(LogTools, SummaryCountsRatesSimSpanAndGapsPerChannel) {
     writeEvent(writer, "ATTSIM_SCENARIO", scenario, 1'000'000);
     for (int k = 0; k < kGyroMessages; ++k) {
       if (k == 100 || k == 101 || k == 300) continue;  // 3 lost
+      if (k == 200) continue;                           // logged last (a late resend)
       gyro_t gyro{};
       gyro.header.seq = k;
       gyro.header.publisher_id = 1;
@@ -217,6 +218,11 @@ TEST(LogTools, SummaryCountsRatesSimSpanAndGapsPerChannel) {
       // logged in real time at half speed: log rate 50 Hz, sim rate 100 Hz
       writeEvent(writer, "GYRO", gyro, 1'000'000 + 2 * kGyroPeriodUs * k);
     }
+    gyro_t late{};
+    late.header.seq = 200;
+    late.header.publisher_id = 1;
+    late.header.sim_utime = kGyroPeriodUs * 200;
+    writeEvent(writer, "GYRO", late, 1'000'000 + 2 * kGyroPeriodUs * kGyroMessages);
   }
   const LogSummary summary = summarizeLog(log_path);
   EXPECT_GT(summary.parts.size(), 1u);
@@ -232,10 +238,10 @@ TEST(LogTools, SummaryCountsRatesSimSpanAndGapsPerChannel) {
   EXPECT_EQ(gyro.seq_gaps, 3);
   EXPECT_EQ(gyro.first_sim_utime, 0);
   EXPECT_EQ(gyro.last_sim_utime, kGyroPeriodUs * (kGyroMessages - 1));
-  // (count - 1) / span: 496 intervals over 4.99 s of sim time, 9.98 s of log time.
+  // (count - 1) / span: 496 intervals over 4.99 s of sim time, 10 s of log time (late copy).
   constexpr double kRateTolerance = 1e-9;  // exact arithmetic on these integers
   EXPECT_NEAR(gyro.sim_rate_hz, 496.0 / 4.99, kRateTolerance);
-  EXPECT_NEAR(gyro.rate_hz, 496.0 / 9.98, kRateTolerance);
+  EXPECT_NEAR(gyro.rate_hz, 496.0 / 10.0, kRateTolerance);
   EXPECT_NE(formatLogSummary(summary).find("attsim.gyro_t"), std::string::npos);
   EXPECT_NE(logSummaryJson(summary).find("\"seq_gaps\": 3"), std::string::npos);
 }

@@ -1,9 +1,10 @@
 #!/bin/bash
 # Multi-process tests of attsim-logger and the log tools, with real processes over udpm.
-# usage: logger_process_test.sh CASE LOGGER LOG_CLI PUBLISHER
+# usage: logger_process_test.sh CASE LOGGER LOG_CLI PUBLISHER [DYNAMICS GYRO STAR_TRACKER]
 # Must run inside the private network namespace made by scripts/netns-run (DESIGN.md §6).
 set -euo pipefail
 case_name=$1 logger=$2 cli=$3 publisher=$4
+dynamics=${5:-} gyro=${6:-} star_tracker=${7:-}
 if [[ "${ATTSIM_NETNS:-}" != 1 ]]; then
   echo "logger_process_test.sh: refusing to send LCM traffic outside scripts/netns-run" >&2
   exit 3
@@ -167,6 +168,35 @@ case "$case_name" in
       fail "replayed payloads differ"
     fi
     echo "ok: replayed payloads identical"
+    ;;
+  FullSpeedLockstepRunOfDynamicsAndSensorsHasZeroGaps)
+    # The real processes at full lockstep speed (controller disabled: torque-free dynamics plus
+    # sensors), with 2 % datagram loss; the dynamics is held back by LOG_PROGRESS.
+    lossy 2
+    sets=(--set run.clock=lockstep --set processes.controller.enabled=false)
+    start_logger "$work/log.lcm" "${sets[@]}"
+    "$gyro" --lcm-url "$url" "${sets[@]}" --log-level warn 2>"$work/gyro.err" &
+    gyro_pid=$!; pids+=("$gyro_pid")
+    "$star_tracker" --lcm-url "$url" "${sets[@]}" --log-level warn 2>"$work/st.err" &
+    st_pid=$!; pids+=("$st_pid")
+    sleep 0.5
+    start=$(date +%s.%N)
+    "$dynamics" --lcm-url "$url" "${sets[@]}" --duration 20 --log-level warn 2>"$work/dyn.err" \
+      || { cat "$work/dyn.err" >&2; fail "attsim-dynamics failed"; }
+    end=$(date +%s.%N)
+    echo "20 s of sim time in $(echo "$end - $start" | bc -l | cut -c1-5) s of wall time"
+    sleep 0.5
+    kill -TERM "$gyro_pid" "$st_pid"; wait "$gyro_pid" || true; wait "$st_pid" || true
+    stop_logger
+    "$cli" log info "$work/log.lcm"
+    "$cli" log info --json "$work/log.lcm" > "$work/info.json"
+    truth=$(channel_field "$work/info.json" ATT_TRUTH count)
+    check "ATT_TRUTH messages (100 Hz over 20 s)" "$truth" -ge 2000
+    check "GYRO messages (one per truth instant)" "$(channel_field "$work/info.json" GYRO count)" -eq "$truth"
+    check "STAR_TRACKER messages (5 Hz)" "$(channel_field "$work/info.json" STAR_TRACKER count)" -eq $(( (truth - 1) / 20 + 1 ))
+    for channel in ATT_TRUTH GYRO STAR_TRACKER; do
+      check "$channel seq gaps" "$(channel_field "$work/info.json" "$channel" seq_gaps)" -eq 0
+    done
     ;;
   *)
     fail "unknown case"
