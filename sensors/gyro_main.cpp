@@ -8,12 +8,13 @@
 //   3 truth periods of wall time, the due samples are published invalid (STATUS_TRUTH_STALE).
 // Truth that fails its checks is counted (heartbeat `rejected`), logged rate-limited, never used;
 // the sample due at its instant is published invalid (STATUS_TRUTH_INVALID).
+#include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdint>
 #include <exception>
 #include <iostream>
 #include <optional>
-#include <spdlog/spdlog.h>
 #include <stdexcept>
 #include <string>
 
@@ -60,7 +61,8 @@ Config loadConfig(const NodeOptions& options) {
   config.gyro = gyroParamsFromScenario(scenario);
   const std::string source = scenario.sourceName();
   try {
-    config.truth = RateSchedule::fromHz(scenario.getDouble("run.truth_rate_hz"), "run.truth_rate_hz");
+    config.truth =
+        RateSchedule::fromHz(scenario.getDouble("run.truth_rate_hz"), "run.truth_rate_hz");
     // Validated here so a bad pair of rates exits 2 instead of failing at the first truth.
     requireMultipleOfTruthPeriod(RateSchedule::fromHz(config.gyro.rate_hz, "sensors.gyro.rate_hz"),
                                  config.truth, "sensors.gyro.rate_hz");
@@ -68,8 +70,8 @@ Config loadConfig(const NodeOptions& options) {
     throw ScenarioError(source + ": " + error.what());
   }
   try {
-    config.clock = parseClockMode(options.clock.empty() ? scenario.getString("run.clock")
-                                                        : options.clock);
+    config.clock =
+        parseClockMode(options.clock.empty() ? scenario.getString("run.clock") : options.clock);
   } catch (const std::invalid_argument& error) {
     throw ScenarioError(source + ": run.clock: " + error.what());
   }
@@ -113,7 +115,8 @@ int run(const NodeOptions& options) {
   auto setRunning = [&] {
     if (stalled) {
       stalled = false;
-      if (!lockstep) spdlog::info("ATT_TRUTH is back at sim t = {:.3f} s", microsToSeconds(last_truth_sim));
+      if (!lockstep)
+        spdlog::info("ATT_TRUTH is back at sim t = {:.3f} s", microsToSeconds(last_truth_sim));
       node.setState(heartbeat_t::STATE_RUNNING, std::string(toString(config.clock)));
     }
   };
@@ -169,9 +172,10 @@ int run(const NodeOptions& options) {
     const SimMicros now_sim = last_truth_sim + secondsToMicros(silence_s);
     if (!stalled) {
       stalled = true;
-      spdlog::warn("ATT_TRUTH stale: none for {:.3f} s of wall time after sim t = {:.3f} s; "
-                   "publishing invalid GYRO samples",
-                   silence_s, microsToSeconds(last_truth_sim));
+      spdlog::warn(
+          "ATT_TRUTH stale: none for {:.3f} s of wall time after sim t = {:.3f} s; "
+          "publishing invalid GYRO samples",
+          silence_s, microsToSeconds(last_truth_sim));
       node.setState(heartbeat_t::STATE_STALLED, "ATT_TRUTH stale");
     }
     publishAll(sampler.onStale(now_sim));

@@ -4,8 +4,8 @@
 //
 // Schedule (both clock modes; lockstep sees every truth message in order, realtime the newest):
 //  - GyroSampler: one GYRO at every gyro instant k * T_gyro (T_gyro a multiple of T_truth), acting
-//    on the ATT_TRUTH with that sim_utime. The increment is theta_b(t_k) - theta_b(t_ref), t_ref the
-//    last instant with good truth, so the measured rate is the exact mean over the published
+//    on the ATT_TRUTH with that sim_utime. The increment is theta_b(t_k) - theta_b(t_ref), t_ref
+//    the last instant with good truth, so the measured rate is the exact mean over the published
 //    interval_s (usually T_gyro; longer after bad or missing truth). The first sample (t = 0, or
 //    the first instant seen after a mid-run start) has no interval: valid = false, status 0.
 //    Rejected truth at an instant: valid = false, STATUS_TRUTH_INVALID. An instant the truth
@@ -122,7 +122,7 @@ class StarTrackerSampler {
   RateSchedule tracker_;
   Vec3 sun_direction_i_;
   bool started_ = false;
-  std::int64_t next_index_ = 0;  // next exposure: exposureSimUtime(next_index_)
+  std::int64_t next_index_ = 0;         // next exposure: exposureSimUtime(next_index_)
   std::deque<star_tracker_t> pending_;  // exposed, waiting for exposure + latency
 };
 

@@ -12,11 +12,12 @@
 //   "truth stale or not finite").
 // Truth that fails its checks is counted (heartbeat `rejected`), logged rate-limited, never used;
 // an exposure at its instant is published invalid (STATUS_TRUTH_INVALID).
+#include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdint>
 #include <exception>
 #include <iostream>
-#include <spdlog/spdlog.h>
 #include <stdexcept>
 #include <string>
 
@@ -65,7 +66,8 @@ Config loadConfig(const NodeOptions& options) {
   config.sun_direction_i = sunDirectionFromScenario(scenario);
   const std::string source = scenario.sourceName();
   try {
-    config.truth = RateSchedule::fromHz(scenario.getDouble("run.truth_rate_hz"), "run.truth_rate_hz");
+    config.truth =
+        RateSchedule::fromHz(scenario.getDouble("run.truth_rate_hz"), "run.truth_rate_hz");
     requireMultipleOfTruthPeriod(
         RateSchedule::fromHz(config.tracker.rate_hz, "sensors.star_tracker.rate_hz"), config.truth,
         "sensors.star_tracker.rate_hz");
@@ -73,11 +75,12 @@ Config loadConfig(const NodeOptions& options) {
     throw ScenarioError(source + ": " + error.what());
   }
   if (!config.sun_direction_i.allFinite()) {
-    throw ScenarioError(source + ": sensors.star_tracker.sun_direction_i: must be a non-zero vector");
+    throw ScenarioError(source +
+                        ": sensors.star_tracker.sun_direction_i: must be a non-zero vector");
   }
   try {
-    config.clock = parseClockMode(options.clock.empty() ? scenario.getString("run.clock")
-                                                        : options.clock);
+    config.clock =
+        parseClockMode(options.clock.empty() ? scenario.getString("run.clock") : options.clock);
   } catch (const std::invalid_argument& error) {
     throw ScenarioError(source + ": run.clock: " + error.what());
   }
@@ -121,7 +124,8 @@ int run(const NodeOptions& options) {
   auto setRunning = [&] {
     if (stalled) {
       stalled = false;
-      if (!lockstep) spdlog::info("ATT_TRUTH is back at sim t = {:.3f} s", microsToSeconds(last_truth_sim));
+      if (!lockstep)
+        spdlog::info("ATT_TRUTH is back at sim t = {:.3f} s", microsToSeconds(last_truth_sim));
       node.setState(heartbeat_t::STATE_RUNNING, std::string(toString(config.clock)));
     }
   };
@@ -174,9 +178,10 @@ int run(const NodeOptions& options) {
     const SimMicros now_sim = last_truth_sim + secondsToMicros(silence_s);
     if (!stalled) {
       stalled = true;
-      spdlog::warn("ATT_TRUTH stale: none for {:.3f} s of wall time after sim t = {:.3f} s; "
-                   "publishing invalid STAR_TRACKER samples",
-                   silence_s, microsToSeconds(last_truth_sim));
+      spdlog::warn(
+          "ATT_TRUTH stale: none for {:.3f} s of wall time after sim t = {:.3f} s; "
+          "publishing invalid STAR_TRACKER samples",
+          silence_s, microsToSeconds(last_truth_sim));
       node.setState(heartbeat_t::STATE_STALLED, "ATT_TRUTH stale");
     }
     publishAll(sampler.onStale(now_sim));

@@ -17,11 +17,11 @@
 #include <cstdint>
 #include <cstdlib>
 #include <functional>
+#include <iostream>
 #include <limits>
 #include <map>
 #include <optional>
 #include <set>
-#include <iostream>
 #include <string>
 #include <vector>
 
@@ -90,11 +90,11 @@ class ChildProcess {
 };
 
 struct TruthProfile {
-  Vec3 omega_b = Vec3::Zero();               // [rad/s] constant body rate
+  Vec3 omega_b = Vec3::Zero();                // [rad/s] constant body rate
   Quaternion q0_ib = Quaternion::identity();  // [-] attitude at t = 0
-  Vec3 position_i = Vec3::Zero();            // [m] fixed; zero: no Earth check
-  std::set<std::int64_t> nan_indices;        // truth instants published with a NaN omega_b
-  std::set<std::int64_t> garbage_before;     // truth instants preceded by a random datagram
+  Vec3 position_i = Vec3::Zero();             // [m] fixed; zero: no Earth check
+  std::set<std::int64_t> nan_indices;         // truth instants published with a NaN omega_b
+  std::set<std::int64_t> garbage_before;      // truth instants preceded by a random datagram
 
   Quaternion attitude(SimMicros t) const {
     return (q0_ib * Quaternion::fromRotationVector(omega_b * microsToSeconds(t)))
@@ -155,7 +155,8 @@ class Bench {
         kStartTimeoutS);
     if (!up) {
       std::cerr << "no RUNNING heartbeat from " << process << "; heartbeats from:";
-      for (const auto& [name, hb] : heartbeats) std::cerr << " " << name << "(" << int(hb.state) << ")";
+      for (const auto& [name, hb] : heartbeats)
+        std::cerr << " " << name << "(" << int(hb.state) << ")";
       std::cerr << "; msgs_in " << node_.counters().msgs_in << " duplicates "
                 << node_.counters().duplicates << std::endl;
     }
@@ -182,7 +183,8 @@ class Bench {
     auto done = [&] {
       return next > last_index &&
              (!gyro_last || (!gyro.empty() && gyro.back().header.sim_utime >= *gyro_last)) &&
-             (!tracker_last || (!tracker.empty() && tracker.back().header.sim_utime >= *tracker_last));
+             (!tracker_last ||
+              (!tracker.empty() && tracker.back().header.sim_utime >= *tracker_last));
     };
     std::uint64_t garbage_state = 0x9E3779B97F4A7C15ull;
     while (!done()) {
@@ -235,7 +237,7 @@ class Bench {
 };
 
 std::vector<std::string> sensorArgs(const char* program, const std::vector<std::string>& sets,
-                                     const std::string& clock = "lockstep") {
+                                    const std::string& clock = "lockstep") {
   std::vector<std::string> args{program, "--lcm-url", kUrl, "--clock", clock, "--log-level", "warn",
                                 // The 10 Hz truth of these tests: no rate may exceed it.
                                 "--set", "controller.rate_hz=10", "--set",
@@ -314,8 +316,8 @@ TEST(GyroProcess, AllanDeviationOfTwoHoursOfZeroRateGyroMessagesGivesArw) {
     // The mean rate is the configured initial bias, within 5 sigma of what ARW (sigma_v / sqrt(T))
     // and the bias walk (sigma_u sqrt(T / 3)) move it over T.
     const double mean_rate = theta.back() / kDurationS;
-    const double spread = std::hypot(params.arw / std::sqrt(kDurationS),
-                                     params.rrw * std::sqrt(kDurationS / 3.0));
+    const double spread =
+        std::hypot(params.arw / std::sqrt(kDurationS), params.rrw * std::sqrt(kDurationS / 3.0));
     EXPECT_NEAR(mean_rate, params.initial_bias_b[axis], 5.0 * spread) << "axis " << axis;
   }
 }
@@ -324,8 +326,9 @@ TEST(GyroProcess, AllanDeviationOfTwoHoursOfZeroRateGyroMessagesGivesArw) {
 // truth instant >= exposure + latency; while the boresight sweeps past the Sun and the Earth every
 // exposure inside a cone is published invalid with STATUS_EXCLUSION; outside them the dropout
 // fraction is the configured one; valid solutions are within a few sigma of the truth.
-TEST(StarTrackerProcess, LatencyIsExactAndEveryScheduledSampleIsPublishedThroughExclusionAndDropouts) {
-  constexpr SimMicros kTruthPeriod = 100'000;  // 10 Hz truth
+TEST(StarTrackerProcess,
+     LatencyIsExactAndEveryScheduledSampleIsPublishedThroughExclusionAndDropouts) {
+  constexpr SimMicros kTruthPeriod = 100'000;    // 10 Hz truth
   constexpr SimMicros kTrackerPeriod = 200'000;  // 5 Hz star tracker
   constexpr double kLatencyS = 0.25;  // not a truth multiple: published at exposure + 0.3 s
   constexpr SimMicros kExpectedDelay = 300'000;
@@ -338,15 +341,15 @@ TEST(StarTrackerProcess, LatencyIsExactAndEveryScheduledSampleIsPublishedThrough
                                       "sensors.star_tracker.sun_direction_i=[0, 1, 0]",
                                       "run.seed=3"};
   TruthProfile profile;
-  profile.omega_b = Vec3(0.02, 0.0, 0.0);  // below the 0.035 rad/s tracking limit
+  profile.omega_b = Vec3(0.02, 0.0, 0.0);           // below the 0.035 rad/s tracking limit
   profile.position_i = Vec3(0.0, 0.0, -6878137.0);  // nadir is inertial +z
   Bench bench;
   ChildProcess tracker(sensorArgs(ATTSIM_STAR_TRACKER_PROGRAM, sets));
   ASSERT_TRUE(bench.awaitRunning("attsim-star-tracker"));
   const SimMicros last_truth = kLast * kTruthPeriod;
   // The last exposure whose publication instant is within the truth published.
-  const SimMicros last_publish = ((last_truth - kExpectedDelay) / kTrackerPeriod) * kTrackerPeriod +
-                                 kExpectedDelay;
+  const SimMicros last_publish =
+      ((last_truth - kExpectedDelay) / kTrackerPeriod) * kTrackerPeriod + kExpectedDelay;
   ASSERT_TRUE(bench.runTruth(profile, kTruthPeriod, kLast, std::nullopt, last_publish))
       << "STAR_TRACKER received " << bench.tracker.size();
   ASSERT_EQ(terminate(tracker, bench), std::optional<int>(0));
@@ -359,7 +362,8 @@ TEST(StarTrackerProcess, LatencyIsExactAndEveryScheduledSampleIsPublishedThrough
   const StarTrackerModel geometry(params, 0);
   const Vec3 sun_i = sunDirectionFromScenario(scenario);
 
-  const std::size_t expected = static_cast<std::size_t>((last_publish - kExpectedDelay) / kTrackerPeriod) + 1;
+  const std::size_t expected =
+      static_cast<std::size_t>((last_publish - kExpectedDelay) / kTrackerPeriod) + 1;
   ASSERT_EQ(bench.tracker.size(), expected);
   std::size_t excluded = 0, clear = 0, dropped = 0, valid = 0;
   for (std::size_t k = 0; k < bench.tracker.size(); ++k) {
@@ -368,8 +372,8 @@ TEST(StarTrackerProcess, LatencyIsExactAndEveryScheduledSampleIsPublishedThrough
     ASSERT_EQ(msg.exposure_sim_utime, exposure) << "sample " << k;
     ASSERT_EQ(msg.header.sim_utime, exposure + kExpectedDelay) << "sample " << k;
     const Quaternion q_true = profile.attitude(exposure);
-    const bool blind = geometry.sunExcluded(q_true, sun_i) ||
-                       geometry.earthExcluded(q_true, profile.position_i);
+    const bool blind =
+        geometry.sunExcluded(q_true, sun_i) || geometry.earthExcluded(q_true, profile.position_i);
     if (blind) {
       ++excluded;
       ASSERT_FALSE(msg.valid) << "sample " << k;
@@ -395,7 +399,8 @@ TEST(StarTrackerProcess, LatencyIsExactAndEveryScheduledSampleIsPublishedThrough
   EXPECT_GT(clear, expected / 10);
   // Dropout fraction within 4 binomial standard deviations.
   const double n = static_cast<double>(clear);
-  EXPECT_NEAR(static_cast<double>(dropped) / n, kDropout, 4.0 * std::sqrt(kDropout * (1 - kDropout) / n));
+  EXPECT_NEAR(static_cast<double>(dropped) / n, kDropout,
+              4.0 * std::sqrt(kDropout * (1 - kDropout) / n));
 }
 
 // Lockstep determinism: the same scenario and seed give the same GYRO and STAR_TRACKER payloads
@@ -410,10 +415,9 @@ TEST(SensorProcesses, SameSeedGivesIdenticalPayloadsAndAnotherSeedDiffers) {
   auto runOnce = [&](int seed, std::vector<std::vector<std::uint8_t>>* gyro_bytes,
                      std::vector<std::vector<std::uint8_t>>* tracker_bytes) {
     SCOPED_TRACE("seed " + std::to_string(seed));
-    const std::vector<std::string> sets{"run.truth_rate_hz=10", "sensors.gyro.rate_hz=10",
-                                        "sensors.star_tracker.rate_hz=5",
-                                        "sensors.star_tracker.dropout_probability=0.3",
-                                        "run.seed=" + std::to_string(seed)};
+    const std::vector<std::string> sets{
+        "run.truth_rate_hz=10", "sensors.gyro.rate_hz=10", "sensors.star_tracker.rate_hz=5",
+        "sensors.star_tracker.dropout_probability=0.3", "run.seed=" + std::to_string(seed)};
     Bench bench;
     ChildProcess gyro(sensorArgs(ATTSIM_GYRO_PROGRAM, sets));
     ChildProcess tracker(sensorArgs(ATTSIM_STAR_TRACKER_PROGRAM, sets));
@@ -467,11 +471,12 @@ TEST(SensorProcesses, SameSeedGivesIdenticalPayloadsAndAnotherSeedDiffers) {
 TEST(SensorProcesses, NanAndMalformedTruthAreCountedAndSurvived) {
   constexpr SimMicros kPeriod = 100'000;  // 10 Hz truth, gyro and tracker at 10 and 5 Hz
   constexpr std::int64_t kLast = 100;
-  // [rad] delta_theta over 0.2 s: noise sigma_v sqrt(0.2) ~ 1.4e-7 and bias 1e-7; 1e-6 is > 5 sigma.
+  // [rad] delta_theta over 0.2 s: noise sigma_v sqrt(0.2) ~ 1.4e-7 and bias 1e-7; 1e-6 is > 5
+  // sigma.
   constexpr double kIncrementTolerance = 1e-6;
   TruthProfile profile;
   profile.omega_b = Vec3(0.003, 0.0, -0.001);
-  profile.nan_indices = {20, 21, 50};       // 20, 50: tracker exposures (even); 21: not
+  profile.nan_indices = {20, 21, 50};  // 20, 50: tracker exposures (even); 21: not
   profile.garbage_before = {10, 30, 31, 70};
   const std::vector<std::string> sets{"run.truth_rate_hz=10", "sensors.gyro.rate_hz=10",
                                       "sensors.star_tracker.rate_hz=5"};
@@ -489,8 +494,8 @@ TEST(SensorProcesses, NanAndMalformedTruthAreCountedAndSurvived) {
            found->second.rejected == static_cast<std::int64_t>(profile.nan_indices.size()) &&
            found->second.decode_errors == static_cast<std::int64_t>(profile.garbage_before.size());
   };
-  EXPECT_TRUE(bench.node().spinUntil([&] { return counted("attsim-gyro") && counted("attsim-star-tracker"); },
-                                     3.0))
+  EXPECT_TRUE(bench.node().spinUntil(
+      [&] { return counted("attsim-gyro") && counted("attsim-star-tracker"); }, 3.0))
       << "gyro rejected " << bench.heartbeats["attsim-gyro"].rejected << " decode_errors "
       << bench.heartbeats["attsim-gyro"].decode_errors << "; tracker rejected "
       << bench.heartbeats["attsim-star-tracker"].rejected << " decode_errors "
