@@ -19,11 +19,15 @@ constexpr double kArcsec = M_PI / 180.0 / 3600.0;
 constexpr double kDeg = M_PI / 180.0;
 
 // Hold under gravity gradient plus a constant disturbance; integral action removes the steady
-// error (gains.integral 0.1 rad/s, ratio 0.2 < 2ζ).
+// error (gains.integral 0.1 rad/s, ratio 0.2 < 2ζ). Orbit phase 270°: the spacecraft starts over
+// the southern polar region where the boresight (inertial +z) looks at the zenith, and stays more
+// than 50° clear of the Earth's limb cone for the 600 s (at phase 0 it enters the cone after 31 s
+// and the run would be a gyro-only coast).
 std::vector<std::string> holdSets(int seed) {
   return {"run.duration=600",
           "run.seed=" + std::to_string(seed),
           "spacecraft.initial.omega_b=[0, 0, 0]",
+          "orbit.phase_deg=270",
           "disturbances.gravity_gradient=true",
           "disturbances.constant_torque_b=[2e-5, -1e-5, 1.5e-5]",
           "controller.gains.integral=0.1",
@@ -60,6 +64,7 @@ void expectNeesConsistent(int runs) {
     options.window_start_s = kConvergenceAllowanceS;
     const InProcessResult r = runInProcess(Scenario::load("", holdSets(seed)), options);
     ASSERT_GT(r.summary.nees_samples, 0);
+    EXPECT_EQ(r.star_tracker_invalid, 0) << "seed " << seed << ": tracker blinded";
     total += r.summary.mean_nees;
     worst_within = std::min(worst_within, r.summary.fraction_within_3sigma);
   }
@@ -101,6 +106,7 @@ TEST(ClosedLoopInProcess, HoldPointingRmsOverLast200sBelowStarTrackerSigmaPerAxi
     EXPECT_LT(r.summary.estimation_rms_b[i], sigma[i]) << "axis " << i;
   }
   EXPECT_EQ(r.messages_rejected, 0);
+  EXPECT_EQ(r.star_tracker_invalid, 0) << "the star tracker was blinded: the test geometry is wrong";
 }
 
 TEST(ClosedLoopInProcess, SlewOf90DegreesAboutNonPrincipalAxisNearMinimumTimeAndSettles) {
@@ -176,7 +182,7 @@ TEST(ClosedLoopInProcess, NadirTrackRmsBelowTwiceTheHoldFigure) {
   // Start on the nadir reference (so the test measures tracking, not acquisition), with the star
   // tracker looking at the zenith (180° about body x) and the Sun away from the orbit plane, so
   // neither the Earth nor the Sun blinds it.
-  const Scenario base = Scenario::load("");
+  const Scenario base = Scenario::load("", holdSets(1));  // the hold test's orbit
   const ControllerConfig config = controllerConfigFromScenario(base);
   const Quaternion q0 = nadirAttitude(config.orbit, 0.0).canonical();
   const double n = config.orbit.meanMotion();

@@ -85,6 +85,7 @@ InProcessResult runInProcess(const Scenario& scenario, const InProcessOptions& o
       r.estimator_initialised = out.estimator_initialised;
       r.coasting = out.coasting;
       r.omega_b = truth.omega_b;
+      r.q_true_ib = truth.q_ib;
       r.reference_rate_rad_s = out.reference.omega_b.norm();
       r.torque_b = out.torque_b;
       if (out.reference.attitude_controlled)
@@ -137,6 +138,8 @@ InProcessResult runInProcess(const Scenario& scenario, const InProcessOptions& o
     sum.fraction_within_3sigma = static_cast<double>(within) / static_cast<double>(within_total);
   }
   result.star_tracker_rejected = controller.mekf().counters().rejected_outliers;
+  result.star_tracker_invalid = controller.mekf().counters().rejected_invalid;
+  result.star_tracker_too_old = controller.mekf().counters().rejected_too_old;
   result.sim_seconds = microsToSeconds(end_us);
   result.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();

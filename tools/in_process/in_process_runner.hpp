@@ -39,6 +39,7 @@ struct StepRecord {
   Vec3 bias_error_b = Vec3::Zero();             // [rad/s] true gyro bias − estimated
   Vec3 sigma_att_rad = Vec3::Zero();            // [rad] estimator's 1σ per axis
   double nees = 0.0;                            // [-] xᵀP⁻¹x of x = [δθ; Δβ] (0 if not initialised)
+  Quaternion q_true_ib;                         // [-] true attitude (ATT_TRUTH at t_c)
   Vec3 omega_b = Vec3::Zero();                  // [rad/s] true body rate
   double reference_rate_rad_s = 0.0;            // [rad/s] |ω_ref| (a slew profile is moving)
   Vec3 torque_b = Vec3::Zero();                 // [N m] commanded body torque
@@ -65,6 +66,8 @@ struct InProcessResult {
   double sim_seconds = 0.0;   // [s] simulated
   double wall_seconds = 0.0;  // [s] spent
   std::int64_t star_tracker_rejected = 0;  // gated out by the MEKF
+  std::int64_t star_tracker_invalid = 0;   // flagged invalid by the tracker (dropout, exclusion...)
+  std::int64_t star_tracker_too_old = 0;   // exposure older than the MEKF's history
   std::int64_t messages_rejected = 0;      // adapter checks failed (should be 0)
 };
 
