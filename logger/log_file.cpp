@@ -31,7 +31,9 @@ LogFileWriter::LogFileWriter(std::string path, std::int64_t split_bytes)
   openPart(0);
 }
 
-LogFileWriter::~LogFileWriter() { close(); }
+LogFileWriter::~LogFileWriter() {
+  close();
+}
 
 void LogFileWriter::openPart(int part) {
   part_ = part;
@@ -73,7 +75,9 @@ void LogFileWriter::flush() {
   }
 }
 
-void LogFileWriter::close() { file_.reset(); }
+void LogFileWriter::close() {
+  file_.reset();
+}
 
 LogFileReader::LogFileReader(const std::string& path) : parts_(logPartPaths(path)) {
   if (parts_.empty()) throw std::runtime_error("no event log at " + path);

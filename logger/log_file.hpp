@@ -58,9 +58,9 @@ class LogFileWriter {
 };
 
 struct LoggedEvent {
-  int part = 0;                    // [-] part index the event came from
-  std::int64_t eventnum = 0;       // [-] as stored
-  std::int64_t timestamp = 0;      // [us since Unix epoch] receive time stored by the logger
+  int part = 0;                // [-] part index the event came from
+  std::int64_t eventnum = 0;   // [-] as stored
+  std::int64_t timestamp = 0;  // [us since Unix epoch] receive time stored by the logger
   std::string channel;
   std::vector<std::uint8_t> data;  // payload, unchanged
 };

@@ -25,8 +25,7 @@ namespace {
 
 std::string hexFingerprint(std::int64_t fingerprint) {
   char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "0x%016llx",
-                static_cast<unsigned long long>(fingerprint));
+  std::snprintf(buffer, sizeof buffer, "0x%016llx", static_cast<unsigned long long>(fingerprint));
   return buffer;
 }
 
@@ -144,15 +143,14 @@ std::string formatLogSummary(const LogSummary& summary) {
   out << "seq gaps:   " << summary.seq_gaps << "\n";
   if (!summary.attsim_version.empty()) out << "attsim:     " << summary.attsim_version << "\n";
   std::snprintf(line, sizeof line, "%-24s %-28s %9s %10s %10s %12s %12s %5s %6s\n", "channel",
-                "type", "count", "rate_hz", "sim_hz", "first_sim_s", "last_sim_s", "pubs",
-                "gaps");
+                "type", "count", "rate_hz", "sim_hz", "first_sim_s", "last_sim_s", "pubs", "gaps");
   out << line;
   for (const auto& c : summary.channels) {
     std::snprintf(line, sizeof line, "%-24s %-28s %9lld %10.3f %10.3f %12s %12s %5lld %6lld\n",
                   c.channel.c_str(), c.type_name.c_str(), static_cast<long long>(c.count),
                   c.rate_hz, c.sim_rate_hz, formatSimSeconds(c.first_sim_utime).c_str(),
-                  formatSimSeconds(c.last_sim_utime).c_str(),
-                  static_cast<long long>(c.publishers), static_cast<long long>(c.seq_gaps));
+                  formatSimSeconds(c.last_sim_utime).c_str(), static_cast<long long>(c.publishers),
+                  static_cast<long long>(c.seq_gaps));
     out << line;
   }
   return out.str();

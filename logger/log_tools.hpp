@@ -12,32 +12,32 @@ namespace attsim::logger {
 
 struct ChannelSummary {
   std::string channel;
-  std::string type_name;           // "attsim.gyro_t", or "unknown 0x<fingerprint>"
-  std::int64_t count = 0;          // [-] events
-  std::int64_t payload_bytes = 0;  // [B]
-  std::int64_t first_utime = 0;    // [us since Unix epoch] first event's log timestamp
-  std::int64_t last_utime = 0;     // [us since Unix epoch]
+  std::string type_name;              // "attsim.gyro_t", or "unknown 0x<fingerprint>"
+  std::int64_t count = 0;             // [-] events
+  std::int64_t payload_bytes = 0;     // [B]
+  std::int64_t first_utime = 0;       // [us since Unix epoch] first event's log timestamp
+  std::int64_t last_utime = 0;        // [us since Unix epoch]
   std::int64_t first_sim_utime = -1;  // [us] smallest header.sim_utime; -1: no attsim header
   std::int64_t last_sim_utime = -1;   // [us] largest header.sim_utime
-  double rate_hz = 0.0;          // [Hz] (count - 1) / log-time span
-  double sim_rate_hz = 0.0;      // [Hz] (count - 1) / sim-time span (0 when no sim time)
-  std::int64_t publishers = 0;   // [-] distinct header.publisher_id
-  std::int64_t seq_gaps = 0;     // [-] seq numbers missing from the log (holes per publisher)
-  std::int64_t duplicates = 0;   // [-] seq numbers logged more than once
+  double rate_hz = 0.0;               // [Hz] (count - 1) / log-time span
+  double sim_rate_hz = 0.0;           // [Hz] (count - 1) / sim-time span (0 when no sim time)
+  std::int64_t publishers = 0;        // [-] distinct header.publisher_id
+  std::int64_t seq_gaps = 0;          // [-] seq numbers missing from the log (holes per publisher)
+  std::int64_t duplicates = 0;        // [-] seq numbers logged more than once
 };
 
 struct LogSummary {
   std::vector<std::string> parts;
   std::int64_t events = 0;
-  std::int64_t file_bytes = 0;       // [B] all parts
-  std::int64_t first_utime = 0;      // [us since Unix epoch]
+  std::int64_t file_bytes = 0;   // [B] all parts
+  std::int64_t first_utime = 0;  // [us since Unix epoch]
   std::int64_t last_utime = 0;
-  double duration_s = 0.0;           // [s] log-time span
-  std::int64_t first_sim_utime = -1; // [us] over all attsim messages
+  double duration_s = 0.0;            // [s] log-time span
+  std::int64_t first_sim_utime = -1;  // [us] over all attsim messages
   std::int64_t last_sim_utime = -1;
   std::int64_t seq_gaps = 0;
-  std::string first_channel;         // channel of the first event (ATTSIM_SCENARIO for attsim)
-  std::string attsim_version;        // from the scenario event, if any
+  std::string first_channel;             // channel of the first event (ATTSIM_SCENARIO for attsim)
+  std::string attsim_version;            // from the scenario event, if any
   std::vector<ChannelSummary> channels;  // sorted by channel name
 };
 
@@ -47,16 +47,16 @@ std::string formatLogSummary(const LogSummary& summary);
 std::string logSummaryJson(const LogSummary& summary);
 
 struct ExportOptions {
-  std::string channel_regex = ".*";        // whole channel name must match (as LCM does)
-  std::optional<double> from_sim_s;        // [s] keep sim_utime >= from
-  std::optional<double> to_sim_s;          // [s] keep sim_utime <= to
+  std::string channel_regex = ".*";  // whole channel name must match (as LCM does)
+  std::optional<double> from_sim_s;  // [s] keep sim_utime >= from
+  std::optional<double> to_sim_s;    // [s] keep sim_utime <= to
 };
 
 struct ExportResult {
-  std::vector<std::string> files;   // CSV files written
-  std::int64_t rows = 0;            // [-] messages written
-  std::int64_t skipped_unknown = 0; // [-] events with no attsim type (not exported)
-  std::int64_t skipped_bad = 0;     // [-] attsim fingerprint but the payload did not decode
+  std::vector<std::string> files;    // CSV files written
+  std::int64_t rows = 0;             // [-] messages written
+  std::int64_t skipped_unknown = 0;  // [-] events with no attsim type (not exported)
+  std::int64_t skipped_bad = 0;      // [-] attsim fingerprint but the payload did not decode
 };
 
 // One CSV per channel, DIR/<channel>.csv: a header row of flattened field paths (the union over

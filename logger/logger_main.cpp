@@ -29,11 +29,11 @@ constexpr const char* kScenarioChannel = "ATTSIM_SCENARIO";
 constexpr const char* kProgressChannel = "LOG_PROGRESS";
 
 struct LoggerOptions {
-  std::string channels = ".*";    // LCM regex, after the prefix
-  std::string output;             // event log path; default RUN_DIR/log.lcm or ./log.lcm
+  std::string channels = ".*";       // LCM regex, after the prefix
+  std::string output;                // event log path; default RUN_DIR/log.lcm or ./log.lcm
   double flush_interval_ms = 100.0;  // [ms] wall time between flushes
-  double split_mb = 0.0;          // [MB] start a new part past this size; 0: one file
-  double recv_buf_mb = 16.0;      // [MB] udpm receive buffer asked for (kernel caps it)
+  double split_mb = 0.0;             // [MB] start a new part past this size; 0: one file
+  double recv_buf_mb = 16.0;         // [MB] udpm receive buffer asked for (kernel caps it)
   double progress_step_s = 0.1;   // [s sim] also flush + LOG_PROGRESS when complete advances this
   double resend_after_s = 0.005;  // [s wall] lockstep: a hole older than this is re-requested
   double resend_retry_s = 0.020;  // [s wall] between requests for the same hole
@@ -151,9 +151,9 @@ class Recorder {
     }
     for (const auto& key : give_up) {
       const attsim::logger::StreamStats* stream = tracker_.find(key);
-      spdlog::error("{}: gave up on seq {}..{} of publisher {} after {} resend requests",
-                    key.first, stream->next_contiguous, stream->early.begin()->first - 1,
-                    key.second, options_.resend_max_attempts);
+      spdlog::error("{}: gave up on seq {}..{} of publisher {} after {} resend requests", key.first,
+                    stream->next_contiguous, stream->early.begin()->first - 1, key.second,
+                    options_.resend_max_attempts);
       tracker_.giveUpFront(key);
       holes_[key].active = false;
     }
@@ -261,7 +261,8 @@ int main(int argc, char** argv) {
   attsim::NodeOptions node_options;
   attsim::addNodeOptions(app, node_options);
   LoggerOptions options;
-  app.add_option("--channels", options.channels, "LCM regex of channels to record (after --prefix)");
+  app.add_option("--channels", options.channels,
+                 "LCM regex of channels to record (after --prefix)");
   app.add_option("-o,--output", options.output,
                  "event log path (default RUN_DIR/log.lcm, else ./log.lcm); parts LOG.1, LOG.2...");
   app.add_option("--flush-interval", options.flush_interval_ms, "ms of wall time between flushes")
@@ -271,8 +272,9 @@ int main(int argc, char** argv) {
   app.add_option("--recv-buf-mb", options.recv_buf_mb,
                  "udpm receive buffer to ask for (MB; capped by net.core.rmem_max)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--progress-step", options.progress_step_s,
-                 "also flush and publish LOG_PROGRESS when the log is complete this much further (s sim)")
+  app.add_option(
+         "--progress-step", options.progress_step_s,
+         "also flush and publish LOG_PROGRESS when the log is complete this much further (s sim)")
       ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   attsim::setupLogging("attsim-logger", node_options.log_level);

@@ -18,8 +18,7 @@ struct FlatMessage {
 
 // False (with *error) when the fingerprint is not an attsim type or the payload does not decode
 // exactly (truncated, trailing bytes, impossible lengths). Content is not judged: NaN is "nan".
-bool flattenAttsimPayload(const void* data, std::size_t size, FlatMessage* out,
-                          std::string* error);
+bool flattenAttsimPayload(const void* data, std::size_t size, FlatMessage* out, std::string* error);
 
 // %.17g of value.
 std::string formatDoubleRoundTrip(double value);

@@ -13,13 +13,13 @@
 namespace attsim::logger {
 
 struct StreamStats {
-  std::int64_t first_seq = 0;          // [-] seq the stream was first owed from
-  std::int64_t next_contiguous = 0;    // [-] every seq below this has been seen (or given up)
-  std::int64_t highest_seq = -1;       // [-] highest seq seen
-  std::int64_t received = 0;           // [-] distinct seq numbers seen
-  std::int64_t duplicates = 0;         // [-] seq numbers seen again (resent copies, replays)
-  std::int64_t gaps_detected = 0;      // [-] seq numbers that were missing when a later one came
-  std::int64_t lost = 0;               // [-] seq numbers given up on (never arrived)
+  std::int64_t first_seq = 0;            // [-] seq the stream was first owed from
+  std::int64_t next_contiguous = 0;      // [-] every seq below this has been seen (or given up)
+  std::int64_t highest_seq = -1;         // [-] highest seq seen
+  std::int64_t received = 0;             // [-] distinct seq numbers seen
+  std::int64_t duplicates = 0;           // [-] seq numbers seen again (resent copies, replays)
+  std::int64_t gaps_detected = 0;        // [-] seq numbers that were missing when a later one came
+  std::int64_t lost = 0;                 // [-] seq numbers given up on (never arrived)
   std::int64_t complete_sim_utime = -1;  // [us] sim time of seq next_contiguous - 1; -1: none yet
   std::int64_t latest_sim_utime = -1;    // [us] largest sim time seen
   std::map<std::int64_t, std::int64_t> early;  // seq -> sim_utime, seen above a hole

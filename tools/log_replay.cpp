@@ -42,8 +42,8 @@ ReplayResult replayLog(const ReplayOptions& options) {
         have_first = true;
       }
       // Absolute deadlines from the first published event: no drift over a long log.
-      const double offset_s = static_cast<double>(event.timestamp - first_timestamp) * 1e-6 /
-                              options.speed;
+      const double offset_s =
+          static_cast<double>(event.timestamp - first_timestamp) * 1e-6 / options.speed;
       std::this_thread::sleep_until(wall_start + std::chrono::duration_cast<Clock::duration>(
                                                      std::chrono::duration<double>(offset_s)));
     }

@@ -9,12 +9,12 @@ namespace attsim::tools {
 
 struct ReplayOptions {
   std::string log_path;
-  std::string lcm_url;                 // empty: $LCM_DEFAULT_URL, else LCM's default
-  std::string channel_regex = ".*";    // whole channel name must match
-  double speed = 1.0;                  // [-] log-time pacing factor; <= 0 or fast: no pacing
-  bool fast = false;                   // as fast as possible
-  std::optional<double> from_sim_s;    // [s] attsim messages with sim time before are skipped
-  std::optional<double> to_sim_s;      // [s] ... after are skipped
+  std::string lcm_url;               // empty: $LCM_DEFAULT_URL, else LCM's default
+  std::string channel_regex = ".*";  // whole channel name must match
+  double speed = 1.0;                // [-] log-time pacing factor; <= 0 or fast: no pacing
+  bool fast = false;                 // as fast as possible
+  std::optional<double> from_sim_s;  // [s] attsim messages with sim time before are skipped
+  std::optional<double> to_sim_s;    // [s] ... after are skipped
 };
 
 struct ReplayResult {

@@ -13,8 +13,8 @@
 #include "attsim/heartbeat_t.hpp"
 #include "attsim/scenario_t.hpp"
 #include "core/random.hpp"
-#include "logger/log_file.hpp"
 #include "log_test_util.hpp"
+#include "logger/log_file.hpp"
 
 namespace attsim::logger {
 namespace {
@@ -210,7 +210,7 @@ TEST(LogTools, SummaryCountsRatesSimSpanAndGapsPerChannel) {
     writeEvent(writer, "ATTSIM_SCENARIO", scenario, 1'000'000);
     for (int k = 0; k < kGyroMessages; ++k) {
       if (k == 100 || k == 101 || k == 300) continue;  // 3 lost
-      if (k == 200) continue;                           // logged last (a late resend)
+      if (k == 200) continue;                          // logged last (a late resend)
       gyro_t gyro{};
       gyro.header.seq = k;
       gyro.header.publisher_id = 1;
