@@ -229,6 +229,14 @@ AttitudeEstimate ControllerCore::currentEstimate() const {
 bool ControllerCore::apply(const GuidanceCommand& c, SimMicros t_c, const AttitudeEstimate& e) {
   const double t_s = microsToSeconds(t_c);
   const bool have_attitude = estimatorInitialised();
+  // A command that needs the attitude waits for the first star-tracker measurement; meanwhile
+  // the rate is damped on the gyro alone (a restarted controller must not leave the body free).
+  const bool needs_attitude = c.verb == "slew" || (c.verb == "hold" && !c.q_ib) ||
+                              (c.verb == "track" && c.reference != "nadir");
+  if (needs_attitude && !have_attitude) {
+    if (guidance_.mode() != GuidanceMode::kDetumble) guidance_.commandDetumble(t_s);
+    return false;
+  }
   if (c.verb == "idle") {
     guidance_.commandIdle();
   } else if (c.verb == "detumble") {
