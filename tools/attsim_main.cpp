@@ -12,6 +12,9 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   attsim::tools::addRunCommands(app, &exit_code);
   attsim::tools::addLogCommands(app, &exit_code);
+  attsim::tools::addViewCommands(app, &exit_code);
+  attsim::tools::addReportCommands(app, &exit_code);
+  attsim::tools::addMonteCarloCommands(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

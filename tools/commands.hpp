@@ -10,5 +10,11 @@ namespace attsim::tools {
 void addRunCommands(CLI::App& app, int* exit_code);
 // log info, export, replay (tools/log_commands.cpp)
 void addLogCommands(CLI::App& app, int* exit_code);
+// spy, status (tools/view_commands.cpp)
+void addViewCommands(CLI::App& app, int* exit_code);
+// report (tools/report_command.cpp)
+void addReportCommands(CLI::App& app, int* exit_code);
+// montecarlo, montecarlo merge (tools/montecarlo_command.cpp)
+void addMonteCarloCommands(CLI::App& app, int* exit_code);
 
 }  // namespace attsim::tools
