@@ -39,6 +39,10 @@ void requireMultiple(SimMicros value, SimMicros base, const std::string& what) {
 void DynamicsProcessParams::validate() const {
   model.validate();
   const SimMicros step_us = model.stepUs();
+  if (model.wheels.size() > 127) {
+    throw std::invalid_argument(
+        "spacecraft.wheels: at most 127 (num_wheels is an int8 on the wire)");
+  }
   if (duration_us < 0) throw std::invalid_argument("run.duration: must be >= 0");
   requireMultiple(truth_period_us, step_us,
                   "run.truth_rate_hz: the truth period must be a multiple of run.step");

@@ -386,7 +386,8 @@ class DynamicsProcess {
 }  // namespace
 }  // namespace attsim::dynamics
 
-int main(int argc, char** argv) {
+namespace {
+int runMain(int argc, char** argv) {
   using namespace attsim;
   CLI::App app{
       "attsim-dynamics: rigid body + reaction wheels + disturbances; publishes ATT_TRUTH, applies "
@@ -442,4 +443,16 @@ int main(int argc, char** argv) {
     spdlog::error("fatal: {}", error.what());
     return static_cast<int>(dynamics::ExitCode::kFailure);
   }
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return runMain(argc, argv);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "attsim-dynamics: fatal: %s\n", error.what());
+  } catch (...) {
+    std::fprintf(stderr, "attsim-dynamics: fatal: unknown exception\n");
+  }
+  return 1;
 }

@@ -13,6 +13,7 @@ foreach(case
     LockstepUnderFivePercentLossIsByteIdenticalAndCompletes
     RealtimePacesTruthAndWatchdogZeroesTorqueWhenCommandsStop
     BadCommandsAreRejectedCountedAndTheLastValidCommandStays
+    LockstepRejectedCommandsDoNotStallAndTheLastValidOneStays
     LockstepStallIsReportedAndSigtermStopsCleanly
     ResumeContinuesFromTheCheckpointNotFromZero
     SimControlPausesStepsResumesAndStops

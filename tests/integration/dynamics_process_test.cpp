@@ -494,6 +494,26 @@ TEST_F(DynamicsProcess, BadCommandsAreRejectedCountedAndTheLastValidCommandStays
   EXPECT_EQ(dynamics.wait(observer.node(), kStopTimeoutS), std::optional<int>(0));
 }
 
+TEST_F(DynamicsProcess, LockstepRejectedCommandsDoNotStallAndTheLastValidOneStays) {
+  // Every 4th control instant the responder sends a NaN torque: rejected, counted, and the
+  // instant counts as answered; the held torque (the same 0.01 N m) stays, so ω_z grows exactly
+  // as if every command had been good.
+  constexpr double kRateTolerance = 1e-12;  // [rad/s] rounding of 40 steps of RK4, see above
+  const std::string scenario = writeScenario("ideal", kIdealActuatorScenario);
+  Observer observer;
+  ChildProcess responder(
+      responderArgs(scenario, {"--torque-b", "0", "0", "0.01", "--bad-every", "4"}),
+      log("responder"));
+  ChildProcess dynamics(dynamicsArgs(scenario, {}), log("dynamics"));
+  ASSERT_EQ(observer.waitFor(dynamics, kRunTimeoutS), std::optional<int>(0)) << dynamics.log();
+  responder.signal(SIGTERM);
+  // 41 control instants (0, 0.05, ..., 2.0 s); the 4th, 8th, ... 40th are bad: 10 rejected.
+  EXPECT_NE(dynamics.log().find("10 commands rejected"), std::string::npos) << dynamics.log();
+  const attitude_truth_t* last = observer.truthAt(2 * kMicrosPerSecond);
+  ASSERT_NE(last, nullptr);
+  EXPECT_NEAR(last->omega_b[2], 0.01 * 2.0 / 10.0, kRateTolerance);
+}
+
 TEST_F(DynamicsProcess, LockstepStallIsReportedAndSigtermStopsCleanly) {
   const std::string scenario = writeScenario("ideal", kIdealActuatorScenario);
   Observer observer;
