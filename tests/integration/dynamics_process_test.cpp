@@ -365,7 +365,7 @@ spacecraft:
   initial: {q_ib: [0, 0, 0, 1], omega_b: [0, 0, 0]}
   wheels: []
 disturbances: {gravity_gradient: false}
-controller: {command_timeout: 0.2}
+controller: {command_timeout: 0.5}
 processes:
   controller: {enabled: true}
   logger: {enabled: false}
@@ -373,11 +373,12 @@ processes:
 
 TEST_F(DynamicsProcess, RealtimePacesTruthAndWatchdogZeroesTorqueWhenCommandsStop) {
   // Sanity bounds only (speed and jitter are for the benchmark): on a 2-core machine shared by
-  // parallel compilers (load average 7-9) wake-ups were measured late by 6-33 ms at p99, on the
-  // publisher side too. The mean period is what absolute deadlines guarantee (drift shows there);
-  // the jitter bound only catches a pacing loop that is broken outright.
+  // parallel compilers (load average 7-12) single wake-ups were measured late by up to 340 ms,
+  // p99 6-134 ms, on the publisher side too (unloaded: p99 ~130 us); so the p99 is printed, not
+  // asserted. The mean period is what absolute deadlines guarantee (drift shows there); the
+  // median jitter bound only catches a pacing loop that is broken outright.
   constexpr double kMeanPeriodTolerance = 0.02;  // [-] relative, of the 10 ms period
-  constexpr double kJitterP99BoundS = 0.1;       // [s] 10 periods
+  constexpr double kJitterMedianBoundS = 0.005;  // [s] half a period
   constexpr double kTorque = 0.01;               // [N m]
   const std::string scenario = writeScenario("realtime", kRealtimeScenario);
   Observer observer;
@@ -405,10 +406,11 @@ TEST_F(DynamicsProcess, RealtimePacesTruthAndWatchdogZeroesTorqueWhenCommandsSto
                                              observer.truths().front().header.sim_utime) *
                              microsToSeconds(kTruthPeriodUs);
   const double p99 = jitter[jitter.size() * 99 / 100];
+  const double median = jitter[jitter.size() / 2];
   std::printf(
-      "realtime: %zu truth messages, mean period %.6f s (nominal 0.010000), p99 jitter "
-      "%.1f us, max %.1f us, 3 s sim in %.3f s wall\n",
-      times.size(), mean_period, p99 * 1e6, jitter.back() * 1e6, wall);
+      "realtime: %zu truth messages, mean period %.6f s (nominal 0.010000), jitter median "
+      "%.1f us, p99 %.1f us, max %.1f us, 3 s sim in %.3f s wall\n",
+      times.size(), mean_period, median * 1e6, p99 * 1e6, jitter.back() * 1e6, wall);
   for (const heartbeat_t& hb : observer.runningHeartbeats("attsim-dynamics")) {
     std::printf(
         "dynamics heartbeat (publisher side, 1 s window): rate %.2f Hz, p99 jitter "
@@ -416,20 +418,23 @@ TEST_F(DynamicsProcess, RealtimePacesTruthAndWatchdogZeroesTorqueWhenCommandsSto
         hb.rate_hz, hb.jitter_p99_us, hb.jitter_max_us);
   }
   EXPECT_NEAR(mean_period, 0.01, 0.01 * kMeanPeriodTolerance);
-  EXPECT_LT(p99, kJitterP99BoundS);
+  EXPECT_LT(median, kJitterMedianBoundS);
 
-  // The responder answers up to t = 1.0 s; the watchdog (0.2 s) must zero the torque after
-  // roughly 1.2 s plus one control period of slack, and it says so exactly once.
+  // The responder answers up to t = 1.0 s; the watchdog (0.5 s) must zero the torque after
+  // 1.5 s plus slack. Each trip is said once and each release once (a scheduler stall of the
+  // responder beyond 0.5 s under load may add a trip-release pair, which is correct behaviour).
   bool saw_torque = false;
   for (const attitude_truth_t& truth : observer.truths()) {
     const double t = microsToSeconds(truth.header.sim_utime);
     if (truth.torque_control_b[2] == kTorque) saw_torque = true;
-    if (t > 1.3) {
+    if (t > 1.7) {
       EXPECT_EQ(truth.torque_control_b[2], 0.0) << "t = " << t;
     }
   }
   EXPECT_TRUE(saw_torque);
-  EXPECT_EQ(countOccurrences(dynamics.log(), "WATCHDOG"), 1) << dynamics.log();
+  const int trips = countOccurrences(dynamics.log(), "WATCHDOG");
+  EXPECT_GE(trips, 1) << dynamics.log();
+  EXPECT_EQ(trips, countOccurrences(dynamics.log(), "commands are back") + 1) << dynamics.log();
 }
 
 TEST_F(DynamicsProcess, BadCommandsAreRejectedCountedAndTheLastValidCommandStays) {
