@@ -79,8 +79,8 @@ ControllerConfig controllerConfigFromScenario(const Scenario& s) {
   if (c.gyro.period() % c.truth.period() != 0)
     fail(s, "sensors.gyro.rate_hz", "the gyro period must be a multiple of the truth period");
   c.star_tracker_latency_us = secondsToMicros(s.getDouble("sensors.star_tracker.latency"));
-  c.estimator = s.getString("controller.estimator") == "truth" ? EstimatorKind::kTruth
-                                                               : EstimatorKind::kMekf;
+  c.estimator =
+      s.getString("controller.estimator") == "truth" ? EstimatorKind::kTruth : EstimatorKind::kMekf;
 
   const Mat3 inertia_b = s.getMat3("spacecraft.inertia");
 
@@ -208,7 +208,9 @@ void ControllerCore::onTruth(SimMicros sim_utime, const Quaternion& q_ib, const 
   have_truth_ = true;
 }
 
-void ControllerCore::command(const GuidanceCommand& command) { pending_.push_back(command); }
+void ControllerCore::command(const GuidanceCommand& command) {
+  pending_.push_back(command);
+}
 
 bool ControllerCore::estimatorInitialised() const {
   if (config_.estimator == EstimatorKind::kTruth) return have_truth_;
@@ -337,8 +339,8 @@ ControlStepOutput ControllerCore::step(SimMicros t_c) {
   }
 
   updateWheelSpeeds(estimate.omega_b);
-  const Eigen::VectorXd wheel_speed =
-      Eigen::Map<const Eigen::VectorXd>(wheel_speed_.data(), static_cast<Eigen::Index>(wheel_speed_.size()));
+  const Eigen::VectorXd wheel_speed = Eigen::Map<const Eigen::VectorXd>(
+      wheel_speed_.data(), static_cast<Eigen::Index>(wheel_speed_.size()));
   Vec3 h_wheels_b = Vec3::Zero();
   if (!config_.idealActuator()) h_wheels_b = allocator_.wheelMomentum_b(wheel_speed);
 
@@ -436,7 +438,8 @@ actuator_command_t actuatorCommandToMessage(const ControlStepOutput& out) {
   msg.header.sim_utime = out.sim_utime;
   for (int i = 0; i < 3; ++i) msg.torque_b[i] = out.torque_b[i];
   msg.num_wheels = static_cast<std::int8_t>(out.wheel_torque.size());
-  msg.wheel_torque.assign(out.wheel_torque.data(), out.wheel_torque.data() + out.wheel_torque.size());
+  msg.wheel_torque.assign(out.wheel_torque.data(),
+                          out.wheel_torque.data() + out.wheel_torque.size());
   msg.valid_from_sim_utime = out.sim_utime;
   return msg;
 }
@@ -491,10 +494,10 @@ void LockstepInputQueue::addGyro(SimMicros t, const GyroIncrement& sample, bool 
   gyro_.emplace(t, e);
 }
 
-void LockstepInputQueue::addStarTracker(SimMicros t, const StarTrackerMeasurement& m,
-                                        bool usable) {
+void LockstepInputQueue::addStarTracker(SimMicros t, const StarTrackerMeasurement& m, bool usable) {
   noteSeen(t);
-  last_star_ = std::max(last_star_, usable ? m.exposure_sim_utime : t - config_.star_tracker_latency_us);
+  last_star_ =
+      std::max(last_star_, usable ? m.exposure_sim_utime : t - config_.star_tracker_latency_us);
   Entry e;
   e.usable = usable;
   e.star = m;
@@ -532,7 +535,8 @@ std::vector<std::string> LockstepInputQueue::missingBy(SimMicros t_c) const {
     if (star_due + config_.star_tracker_latency_us >= first_seen_ && last_star_ < star_due)
       missing.push_back("STAR_TRACKER");
   }
-  if (config_.estimator == EstimatorKind::kTruth && last_truth_ < t_c) missing.push_back("ATT_TRUTH");
+  if (config_.estimator == EstimatorKind::kTruth && last_truth_ < t_c)
+    missing.push_back("ATT_TRUTH");
   return missing;
 }
 

@@ -41,28 +41,28 @@ enum class EstimatorKind { kMekf, kTruth };
 
 // One guidance command, from controller.schedule or from SIM_COMMAND.
 struct GuidanceCommand {
-  SimMicros at_sim_utime = 0;            // [µs] when it takes effect (schedule `at`)
-  std::string verb;                      // idle | detumble | hold | slew | track
-  std::optional<Quaternion> q_ib;        // [-] target (slew: required; hold: optional)
-  std::string reference;                 // track: nadir | spin
-  Vec3 axis_i = Vec3::UnitZ();           // [-] track spin: unit axis, inertial
-  double rate_rad_s = 0.0;               // [rad/s] track spin rate
+  SimMicros at_sim_utime = 0;      // [µs] when it takes effect (schedule `at`)
+  std::string verb;                // idle | detumble | hold | slew | track
+  std::optional<Quaternion> q_ib;  // [-] target (slew: required; hold: optional)
+  std::string reference;           // track: nadir | spin
+  Vec3 axis_i = Vec3::UnitZ();     // [-] track spin: unit axis, inertial
+  double rate_rad_s = 0.0;         // [rad/s] track spin rate
   // Empty when the command is well formed, else what is wrong with it.
   std::string problem() const;
 };
 
 struct ControllerConfig {
-  RateSchedule control;       // controller.rate_hz
-  RateSchedule gyro;          // sensors.gyro.rate_hz
-  RateSchedule star_tracker;  // sensors.star_tracker.rate_hz
-  RateSchedule truth;         // run.truth_rate_hz
+  RateSchedule control;                   // controller.rate_hz
+  RateSchedule gyro;                      // sensors.gyro.rate_hz
+  RateSchedule star_tracker;              // sensors.star_tracker.rate_hz
+  RateSchedule truth;                     // run.truth_rate_hz
   SimMicros star_tracker_latency_us = 0;  // [µs] sensors.star_tracker.latency
   EstimatorKind estimator = EstimatorKind::kMekf;
   MekfParams mekf;
   GuidanceParams guidance;
   ControlLawParams control_law;
-  WheelAllocationParams allocation;  // wheels empty: ideal body-torque actuator (num_wheels 0)
-  CircularOrbit orbit;               // for nadir tracking
+  WheelAllocationParams allocation;       // wheels empty: ideal body-torque actuator (num_wheels 0)
+  CircularOrbit orbit;                    // for nadir tracking
   std::vector<GuidanceCommand> schedule;  // time order
   double command_timeout_s = 0.5;         // [s] controller.command_timeout (dynamics' watchdog)
   // [s] no accepted star-tracker update for this long: the estimate is flagged as coasting.
@@ -84,10 +84,10 @@ struct ControlStepOutput {
   std::int64_t rejected_measurements = 0;
   AttitudeReference reference;
   ControlOutput control;
-  Vec3 torque_b = Vec3::Zero();          // [N m] commanded body torque
-  Eigen::VectorXd wheel_torque;          // [N m] per wheel (size 0: ideal actuator)
-  MomentumReport momentum;               // from the dead-reckoned wheel speeds
-  std::string note;                      // for the heartbeat ("" when nominal)
+  Vec3 torque_b = Vec3::Zero();  // [N m] commanded body torque
+  Eigen::VectorXd wheel_torque;  // [N m] per wheel (size 0: ideal actuator)
+  MomentumReport momentum;       // from the dead-reckoned wheel speeds
+  std::string note;              // for the heartbeat ("" when nominal)
 };
 
 class ControllerCore {

@@ -133,7 +133,7 @@ int main(int argc, char** argv) {
         },
         input_options);
   }
-  attsim::SimMicros next_control = -1;  // -1: not started
+  attsim::SimMicros next_control = -1;       // -1: not started
   attsim::SubscribeOptions command_options;  // live commands: any publisher, newest first
   node.subscribe<attsim::sim_command_t>(
       "SIM_COMMAND",
@@ -143,8 +143,8 @@ int main(int argc, char** argv) {
           return;  // addressed to someone else
         }
         attsim::GuidanceCommand command;
-        const std::string why =
-            attsim::guidanceCommandFromMessage(msg, std::max<attsim::SimMicros>(next_control, 0), command);
+        const std::string why = attsim::guidanceCommandFromMessage(
+            msg, std::max<attsim::SimMicros>(next_control, 0), command);
         if (!why.empty()) {
           node.countRejected(info.channel, why);
           spdlog::warn("SIM_COMMAND rejected: {}", why);
@@ -163,8 +163,10 @@ int main(int argc, char** argv) {
     node.publish("ATT_REFERENCE", attsim::referenceToMessage(out));
     node.setSimUtime(t_c);
     if (out.note != last_note) {
-      if (!out.note.empty()) spdlog::warn("t = {:.3f} s: {}", attsim::microsToSeconds(t_c), out.note);
-      else spdlog::info("t = {:.3f} s: estimator nominal again", attsim::microsToSeconds(t_c));
+      if (!out.note.empty())
+        spdlog::warn("t = {:.3f} s: {}", attsim::microsToSeconds(t_c), out.note);
+      else
+        spdlog::info("t = {:.3f} s: estimator nominal again", attsim::microsToSeconds(t_c));
       last_note = out.note;
     }
     node.setState(attsim::heartbeat_t::STATE_RUNNING, out.note);
@@ -179,7 +181,8 @@ int main(int argc, char** argv) {
       node.spinOnce(kSpinWaitS);
       if (lockstep) {
         while (!node.stopRequested()) {
-          if (next_control < 0 && queue.firstSeen() >= 0) next_control = queue.firstControlInstant();
+          if (next_control < 0 && queue.firstSeen() >= 0)
+            next_control = queue.firstControlInstant();
           const std::vector<std::string> missing =
               next_control < 0 ? queue.missingBy(0) : queue.missingBy(next_control);
           if (!missing.empty()) {
@@ -195,7 +198,9 @@ int main(int argc, char** argv) {
             if (now - waiting_since_s > kStallWarningPeriodS &&
                 now - last_warning_s > kStallWarningPeriodS) {
               const std::string note = "waiting for " + joined(missing) + " due by t = " +
-                                       std::to_string(attsim::microsToSeconds(std::max<attsim::SimMicros>(next_control, 0))) + " s";
+                                       std::to_string(attsim::microsToSeconds(
+                                           std::max<attsim::SimMicros>(next_control, 0))) +
+                                       " s";
               spdlog::warn("{}", note);
               node.setState(attsim::heartbeat_t::STATE_STALLED, note);
               last_warning_s = now;
@@ -226,9 +231,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   const attsim::NodeCounters& c = node.counters();
-  spdlog::info("stopped: {} messages in, {} out, {} rejected, {} decode errors, {} star-tracker "
-               "measurements gated out",
-               c.msgs_in, c.msgs_out, c.rejected, c.decode_errors,
-               core.mekf().counters().rejected_outliers);
+  spdlog::info(
+      "stopped: {} messages in, {} out, {} rejected, {} decode errors, {} star-tracker "
+      "measurements gated out",
+      c.msgs_in, c.msgs_out, c.rejected, c.decode_errors, core.mekf().counters().rejected_outliers);
   return 0;
 }

@@ -21,7 +21,8 @@ TEST(ControllerConfig, ScenarioMapsRatesWheelsGainsAndSchedule) {
   EXPECT_EQ(c.star_tracker.period(), 200 * kMs);
   EXPECT_EQ(c.allocation.wheels.size(), s.listSize("spacecraft.wheels"));
   EXPECT_FALSE(c.idealActuator());
-  EXPECT_DOUBLE_EQ(c.control_law.natural_frequency, s.getDouble("controller.gains.natural_frequency"));
+  EXPECT_DOUBLE_EQ(c.control_law.natural_frequency,
+                   s.getDouble("controller.gains.natural_frequency"));
   EXPECT_DOUBLE_EQ(c.guidance.max_slew_rate, s.getDouble("controller.limits.max_rate"));
   ASSERT_EQ(c.schedule.size(), s.listSize("controller.schedule"));
   EXPECT_EQ(c.schedule[1].verb, "slew");
@@ -30,7 +31,8 @@ TEST(ControllerConfig, ScenarioMapsRatesWheelsGainsAndSchedule) {
   EXPECT_EQ(c.schedule[3].reference, "nadir");
   // The filter must not be told the true bias: zero prior, σ covering it.
   EXPECT_TRUE(c.mekf.initial_bias_b.isZero());
-  EXPECT_GE(c.mekf.initial_bias_sigma, s.getVec3("sensors.gyro.initial_bias_b").cwiseAbs().maxCoeff());
+  EXPECT_GE(c.mekf.initial_bias_sigma,
+            s.getVec3("sensors.gyro.initial_bias_b").cwiseAbs().maxCoeff());
 }
 
 TEST(ControllerConfig, EmptyWheelListMeansIdealActuatorWithNoWheelTorques) {
@@ -48,7 +50,8 @@ TEST(ControllerConfig, BadValuesNameTheKey) {
     controllerConfigFromScenario(Scenario::load("", {"controller.gains.integral=2"}));
     FAIL() << "an unstable integral gain was accepted";
   } catch (const ScenarioError& e) {
-    EXPECT_NE(std::string(e.what()).find("controller.gains.integral"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("controller.gains.integral"), std::string::npos)
+        << e.what();
   }
   EXPECT_THROW(controllerConfigFromScenario(Scenario::load("", {"controller.rate_hz=30"})),
                ScenarioError);  // 33.3 ms is not a multiple of the 10 ms truth period
@@ -131,7 +134,7 @@ TEST(ControllerCore, RestartedControllerTakesTheModeInForceAndWaitsForAnAttitude
   const ControlStepOutput first = core.step(g.sim_utime);
   EXPECT_FALSE(first.estimator_initialised);
   EXPECT_EQ(first.reference.mode, GuidanceMode::kDetumble);  // rate damping only
-  EXPECT_LT(first.torque_b.x(), 0.0);                         // opposes the rate
+  EXPECT_LT(first.torque_b.x(), 0.0);                        // opposes the rate
   StarTrackerMeasurement m;
   m.exposure_sim_utime = g.sim_utime;
   m.q_ib = Quaternion::fromAxisAngle(Vec3::UnitZ(), M_PI / 3);

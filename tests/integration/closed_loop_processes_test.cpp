@@ -99,7 +99,8 @@ TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTracke
   }
   const Scenario scenario = Scenario::load(path);
   const SimMicros duration = secondsToMicros(scenario.getDouble("run.duration"));
-  const SimMicros control_period = RateSchedule::fromHz(scenario.getDouble("controller.rate_hz"), "c").period();
+  const SimMicros control_period =
+      RateSchedule::fromHz(scenario.getDouble("controller.rate_hz"), "c").period();
 
   // Listener first, so nothing is missed (it only watches: Latest delivery, no resend requests).
   NodeOptions options;
@@ -113,14 +114,16 @@ TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTracke
   node.subscribe<attitude_truth_t>("ATT_TRUTH", [&](const attitude_truth_t& m, const RxInfo&) {
     truth_q[m.header.sim_utime] = Quaternion::fromArray(m.q_ib);
   });
-  node.subscribe<attitude_reference_t>("ATT_REFERENCE", [&](const attitude_reference_t& m, const RxInfo&) {
-    reference_q[m.header.sim_utime] = Quaternion::fromArray(m.q_ib);
-  });
-  node.subscribe<actuator_command_t>("ACTUATOR_CMD", [&](const actuator_command_t& m, const RxInfo&) {
-    ++commands[m.valid_from_sim_utime];
-  });
+  node.subscribe<attitude_reference_t>(
+      "ATT_REFERENCE", [&](const attitude_reference_t& m, const RxInfo&) {
+        reference_q[m.header.sim_utime] = Quaternion::fromArray(m.q_ib);
+      });
+  node.subscribe<actuator_command_t>(
+      "ACTUATOR_CMD",
+      [&](const actuator_command_t& m, const RxInfo&) { ++commands[m.valid_from_sim_utime]; });
 
-  const std::vector<std::string> common = {"--scenario", path, "--clock", "lockstep", "--log-level", "warn"};
+  const std::vector<std::string> common = {"--scenario", path,          "--clock",
+                                           "lockstep",   "--log-level", "warn"};
   auto argv = [&](const char* program) {
     std::vector<std::string> a = {program};
     a.insert(a.end(), common.begin(), common.end());
@@ -140,14 +143,16 @@ TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTracke
   while (dynamics_status < 0) {
     node.spinOnce(0.01);
     dynamics_status = dynamics.poll();
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
     ASSERT_LT(wall, kRunTimeoutS) << "lockstep run did not finish";
     ASSERT_LT(gyro.poll(), 0) << "attsim-gyro died";
     ASSERT_LT(star.poll(), 0) << "attsim-star-tracker died";
     ASSERT_LT(controller.poll(), 0) << "attsim-controller died";
   }
   for (int i = 0; i < 20; ++i) node.spinOnce(0.01);  // the last datagrams in flight
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   EXPECT_EQ(dynamics_status, 0);
   EXPECT_EQ(controller.terminate(), 0);
   EXPECT_EQ(gyro.terminate(), 0);
@@ -161,7 +166,8 @@ TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTracke
   EXPECT_GE(static_cast<double>(commands.size()), 0.99 * static_cast<double>(instants));
 
   // Pointing error over the second half, from truth and reference at the same control instant.
-  const double sigma_cross = scenario.getDouble("sensors.star_tracker.sigma_cross_arcsec") * kArcsec;
+  const double sigma_cross =
+      scenario.getDouble("sensors.star_tracker.sigma_cross_arcsec") * kArcsec;
   const double sigma_roll = scenario.getDouble("sensors.star_tracker.sigma_roll_arcsec") * kArcsec;
   const Vec3 sigma(sigma_cross, sigma_cross, sigma_roll);
   Vec3 sum_sq = Vec3::Zero();
@@ -183,15 +189,17 @@ TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTracke
   for (const StepRecord& r : in_process.records) {
     const auto truth = truth_q.find(secondsToMicros(r.t_s));
     if (truth == truth_q.end()) continue;
-    max_difference = std::max(max_difference, attitudeErrorVector(r.q_true_ib, truth->second).norm());
+    max_difference =
+        std::max(max_difference, attitudeErrorVector(r.q_true_ib, truth->second).norm());
     ++compared;
   }
-  std::printf("processes (lockstep, %.1f s wall for %.0f s): pointing RMS over the 2nd half [%.2f, "
-              "%.2f, %.2f] arcsec (sigma [%.0f, %.0f, %.0f]), %zu commands for %lld instants; vs "
-              "in-process: max attitude difference %.3g rad over %d instants\n",
-              wall_s, microsToSeconds(duration), rms[0] / kArcsec, rms[1] / kArcsec,
-              rms[2] / kArcsec, sigma[0] / kArcsec, sigma[1] / kArcsec, sigma[2] / kArcsec,
-              commands.size(), static_cast<long long>(instants), max_difference, compared);
+  std::printf(
+      "processes (lockstep, %.1f s wall for %.0f s): pointing RMS over the 2nd half [%.2f, "
+      "%.2f, %.2f] arcsec (sigma [%.0f, %.0f, %.0f]), %zu commands for %lld instants; vs "
+      "in-process: max attitude difference %.3g rad over %d instants\n",
+      wall_s, microsToSeconds(duration), rms[0] / kArcsec, rms[1] / kArcsec, rms[2] / kArcsec,
+      sigma[0] / kArcsec, sigma[1] / kArcsec, sigma[2] / kArcsec, commands.size(),
+      static_cast<long long>(instants), max_difference, compared);
   for (int i = 0; i < 3; ++i) EXPECT_LT(rms[i], sigma[i]) << "axis " << i;
   EXPECT_GT(compared, 100);
   EXPECT_LT(max_difference, kSamePhysicsRad);

@@ -55,18 +55,24 @@ InProcessResult runInProcess(const Scenario& scenario, const InProcessOptions& o
     if (use_truth) {
       Quaternion q;
       Vec3 w;
-      if (truthFromMessage(truth_msg, q, w).empty()) controller.onTruth(t, q, w);
-      else ++result.messages_rejected;
+      if (truthFromMessage(truth_msg, q, w).empty())
+        controller.onTruth(t, q, w);
+      else
+        ++result.messages_rejected;
     }
     for (const gyro_t& m : gyro_msgs) {
       GyroIncrement g;
-      if (gyroIncrementFromMessage(m, g).empty()) controller.onGyro(g);
-      else ++result.messages_rejected;
+      if (gyroIncrementFromMessage(m, g).empty())
+        controller.onGyro(g);
+      else
+        ++result.messages_rejected;
     }
     for (const star_tracker_t& m : star_msgs) {
       StarTrackerMeasurement s;
-      if (starTrackerFromMessage(m, s).empty()) controller.onStarTracker(s);
-      else ++result.messages_rejected;
+      if (starTrackerFromMessage(m, s).empty())
+        controller.onStarTracker(s);
+      else
+        ++result.messages_rejected;
     }
 
     if (controller_enabled && ctrl.control.isInstant(t)) {
@@ -99,10 +105,12 @@ InProcessResult runInProcess(const Scenario& scenario, const InProcessOptions& o
         r.nees = x.dot(out.estimate.covariance.ldlt().solve(x));
       }
       for (std::size_t k = 0; k < truth.wheel_speed.size(); ++k) {
-        r.max_wheel_speed_fraction = std::max(
-            r.max_wheel_speed_fraction, std::fabs(truth.wheel_speed[k]) / dyn.model.wheels[k].max_speed);
+        r.max_wheel_speed_fraction =
+            std::max(r.max_wheel_speed_fraction,
+                     std::fabs(truth.wheel_speed[k]) / dyn.model.wheels[k].max_speed);
       }
-      sum.max_wheel_speed_fraction = std::max(sum.max_wheel_speed_fraction, r.max_wheel_speed_fraction);
+      sum.max_wheel_speed_fraction =
+          std::max(sum.max_wheel_speed_fraction, r.max_wheel_speed_fraction);
 
       if (r.t_s >= options.window_start_s && r.t_s <= options.window_end_s) {
         ++sum.samples;
