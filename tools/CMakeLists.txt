@@ -16,3 +16,10 @@ target_sources(attsim PRIVATE run_launcher.cpp run_summary.cpp run_isolation.cpp
 target_link_libraries(attsim PRIVATE attsim_node attsim_scenario attsim_math
   nlohmann_json::nlohmann_json PkgConfig::LCM)
 add_subdirectory(in_process)  # attsim_in_process: the in-process runner library
+# attsim montecarlo (owner: montecarlo): campaign library over the in-process runner, so tests
+# can drive campaigns without the CLI.
+add_library(attsim_montecarlo STATIC montecarlo.cpp)
+target_include_directories(attsim_montecarlo PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(attsim_montecarlo PUBLIC attsim_in_process attsim_scenario attsim_math
+  Threads::Threads PRIVATE attsim_warnings)
+target_link_libraries(attsim PRIVATE attsim_montecarlo)

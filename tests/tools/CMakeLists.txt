@@ -20,3 +20,9 @@ foreach(case
     COMMAND run_command_tests --gtest_filter=RunCommandTest.${case}
     TIMEOUT 120 LABELS tools)
 endforeach()
+# attsim montecarlo (owner: montecarlo): in-process campaigns, no LCM traffic.
+add_executable(montecarlo_tests montecarlo_test.cpp)
+target_link_libraries(montecarlo_tests PRIVATE attsim_montecarlo GTest::gtest_main attsim_warnings)
+target_compile_definitions(montecarlo_tests PRIVATE ATTSIM_BINARY="$<TARGET_FILE:attsim>")
+add_dependencies(montecarlo_tests attsim)
+gtest_discover_tests(montecarlo_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 LABELS tools)
