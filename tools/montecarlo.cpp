@@ -117,6 +117,9 @@ void CampaignConfig::validate() const {
   if (duration_s && !(*duration_s >= 0.0 && std::isfinite(*duration_s))) {
     throw MonteCarloError("--duration must be a finite number >= 0");
   }
+  if (!(window_start_s <= window_end_s)) {
+    throw MonteCarloError("the statistics window needs start <= end");
+  }
   if (!(settle_threshold_rad > 0.0)) throw MonteCarloError("the settle threshold must be > 0");
   for (const VarySpec& v : vary) {
     if (v.key == "run.seed" || v.key == "run.duration") {
@@ -150,6 +153,8 @@ RunResult runOne(const CampaignConfig& config, int index) {
     const Scenario scenario = Scenario::load(config.scenario_file, sets);
     InProcessOptions options;
     options.keep_records = true;
+    options.window_start_s = config.window_start_s;
+    options.window_end_s = config.window_end_s;
     const InProcessResult run = runInProcess(scenario, options);
     const InProcessSummary& s = run.summary;
     result.ok = true;

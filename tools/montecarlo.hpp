@@ -46,6 +46,10 @@ struct CampaignConfig {
   int shard_index = 0;               // [-] K of --shard K/N: run the indices with i % N == K
   int shard_count = 1;               // [-] N
   std::optional<double> duration_s;  // [s] overrides run.duration
+  // [s] pointing/estimation/NEES statistics use the control instants in [start, end] (the settle
+  // time always looks at the whole run)
+  double window_start_s = 0.0;
+  double window_end_s = 1e300;
   double settle_threshold_rad = 1.7453292519943295e-3;  // [rad] settle band (0.1 deg)
   void validate() const;                                // throws MonteCarloError
 };

@@ -28,6 +28,8 @@ struct MonteCarloCliOptions {
   std::string out_dir = ".";
   std::optional<double> duration_s;
   double settle_threshold_deg = 0.1;
+  double window_start_s = 0.0;
+  double window_end_s = 1e300;
   std::vector<std::string> merge_inputs;
   std::string merge_out;
 };
@@ -48,6 +50,8 @@ int runMonteCarlo(const MonteCarloCliOptions& o) {
     config.threads = o.threads;
     config.duration_s = o.duration_s;
     config.settle_threshold_rad = o.settle_threshold_deg * M_PI / 180.0;
+    config.window_start_s = o.window_start_s;
+    config.window_end_s = o.window_end_s;
     for (const std::string& v : o.vary) config.vary.push_back(parseVarySpec(v));
     std::smatch m;
     static const std::regex kShard(R"(^(\d+)/(\d+)$)");
@@ -165,6 +169,11 @@ void addMonteCarloCommands(CLI::App& app, int* exit_code) {
   mc->add_option("--settle-threshold-deg", o->settle_threshold_deg,
                  "pointing error band [deg] for the settle time")
       ->check(CLI::PositiveNumber);
+
+  mc->add_option("--window-start", o->window_start_s,
+                 "statistics (pointing, estimation, NEES) from this sim time [s] (default 0)");
+  mc->add_option("--window-end", o->window_end_s,
+                 "statistics up to this sim time [s] (default: the end of the run)");
 
   CLI::App* merge = mc->add_subcommand(
       "merge", "combine shard CSVs into the CSV of the whole campaign (sorted by run index)");

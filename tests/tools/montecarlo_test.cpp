@@ -146,6 +146,22 @@ TEST(MonteCarloCampaign, MergedShardsEqualTheUnshardedCsvByteForByte) {
   EXPECT_THROW(mergeCsv({shards[0], toCsv(other, {})}), MonteCarloError);
 }
 
+// Statistics over a window that leaves out the initial rate transient: no larger than over the
+// whole run (the maximum over a subset cannot exceed the maximum over the set).
+TEST(MonteCarloCampaign, WindowLeavesOutTheTransient) {
+  CampaignConfig whole = holdCampaign(1);
+  CampaignConfig late = whole;
+  late.window_start_s = 20.0;
+  const RunResult a = runCampaign(whole).at(0);
+  const RunResult b = runCampaign(late).at(0);
+  ASSERT_TRUE(a.ok && b.ok);
+  EXPECT_LE(b.pointing_max_rad, a.pointing_max_rad);
+  EXPECT_GT(b.pointing_max_rad, 0.0);
+  EXPECT_EQ(a.settle_time_s, b.settle_time_s);  // settle time looks at the whole run
+  late.window_end_s = 10.0;
+  EXPECT_THROW(runCampaign(late), MonteCarloError);
+}
+
 TEST(MonteCarloCampaign, BadVariedKeyFailsBeforeAnyRun) {
   CampaignConfig c = holdCampaign(2);
   c.vary.push_back(parseVarySpec("sensors.gyro.no_such_key=normal(0,1)"));
