@@ -23,3 +23,6 @@ target_include_directories(attsim_montecarlo PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_montecarlo PUBLIC attsim_in_process attsim_scenario attsim_math
   Threads::Threads PRIVATE attsim_warnings)
 target_link_libraries(attsim PRIVATE attsim_montecarlo)
+# LCM 1.3.1's lcm_coretypes.h decodes doubles through an int64_t* (a strict-aliasing violation):
+# with GCC 12 -O3 a decoded double q_ib[4] read back as zeros in run_summary.cpp (seen here).
+target_compile_options(attsim PRIVATE -fno-strict-aliasing)

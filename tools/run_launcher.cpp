@@ -10,6 +10,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -93,6 +94,20 @@ const char* stateName(std::int8_t state) {
       return "unknown";
   }
 }
+
+struct HeartbeatSink {
+  std::function<void(const heartbeat_t&)> handler;
+  static void onMessage(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/,
+                        HeartbeatSink* sink) {
+    heartbeat_t hb;
+    try {
+      if (hb.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
+    } catch (const std::exception&) {
+      return;  // corrupt length field
+    }
+    sink->handler(hb);
+  }
+};
 
 struct ResolvedProcess {
   std::string name;
@@ -268,7 +283,9 @@ int runSimulation(const RunOptions& options) {
   ::signal(SIGHUP, onStopSignal);
   ::signal(SIGPIPE, SIG_IGN);
 
-  // 4. Bus and processes.
+  // 4. Bus and processes. The launcher's own node logs only warnings: its info lines (new
+  // publishers) would break the progress display.
+  setupLogging("attsim-run", options.log_level);
   NodeConfig node_config;
   node_config.process_name = "attsim-run";
   node_config.lcm_url = scenario.getString("run.lcm_url");
@@ -310,7 +327,12 @@ int runSimulation(const RunOptions& options) {
   std::map<pid_t, std::string> pid_names;
   std::int64_t sim_utime = -1;  // latest truth instant seen
   std::int64_t log_complete_utime = -1;
-  node.subscribe<heartbeat_t>("HEARTBEAT", [&](const heartbeat_t& hb, const RxInfo&) {
+  // HEARTBEAT is read raw, not through LcmNode's sequencing: in lockstep every process's
+  // publisher_id is its --instance (1 for all), so the heartbeats of different processes would
+  // share one (channel, publisher_id) stream and be dropped as duplicates. They are told apart
+  // by pid instead.
+  HeartbeatSink heartbeat_sink;
+  heartbeat_sink.handler = [&](const heartbeat_t& hb) {
     const ProcessState* process = supervisor.findByPid(hb.pid);
     if (process == nullptr) return;
     HeartbeatTally& tally = heartbeats[process->spec.name];
@@ -324,7 +346,9 @@ int runSimulation(const RunOptions& options) {
     tally.jitter_p99_max_us = std::max(tally.jitter_p99_max_us, hb.jitter_p99_us);
     tally.jitter_max_us = std::max(tally.jitter_max_us, hb.jitter_max_us);
     if (process->spec.name == kClockOwner) sim_utime = std::max(sim_utime, hb.sim_utime);
-  });
+  };
+  node.lcm().subscribeFunction(node.channelName("HEARTBEAT"), &HeartbeatSink::onMessage,
+                               &heartbeat_sink);
   node.subscribe<attitude_truth_t>("ATT_TRUTH", [&](const attitude_truth_t& truth, const RxInfo&) {
     sim_utime = std::max(sim_utime, truth.header.sim_utime);
   });

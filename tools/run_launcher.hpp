@@ -34,7 +34,7 @@ struct RunOptions {
   double duration_s = -1.0;        // [s] sim time; < 0: the scenario's run.duration
   std::string out_dir;             // "" = runs/<UTC timestamp>
   bool isolated = false;           // private network namespace for the whole run
-  std::string log_level = "info";  // launcher's own log level
+  std::string log_level = "warn";  // launcher's own log level (its LcmNode)
   std::string progress = "auto";   // auto | tty | plain | none
   double startup_timeout_s = 20.0;  // [s] wall time each process has to send its first heartbeat
   double stop_grace_s = 5.0;        // [s] SIGTERM to SIGKILL

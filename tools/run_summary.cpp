@@ -1,6 +1,7 @@
 #include "tools/run_summary.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
@@ -118,9 +119,11 @@ nlohmann::json summarizeLog(const std::string& log_path, const std::string& pref
   if (!log.good()) return {{"error", "cannot read " + log_path}};
 
   std::map<std::string, ChannelTally> channels;
-  std::map<std::int64_t, Quaternion> truth_by_time;  // sim_utime -> q_ib
-  std::vector<std::pair<std::int64_t, Quaternion>> references;
-  std::vector<std::pair<std::int64_t, Quaternion>> estimates;
+  using Q4 = std::array<double, 4>;
+  std::map<std::int64_t, Q4> truth_by_time;  // sim_utime -> q_ib
+  std::vector<std::pair<std::int64_t, Q4>> references;
+  std::vector<std::pair<std::int64_t, Q4>> estimates;
+  auto toQ4 = [](const double* q) { return Q4{q[0], q[1], q[2], q[3]}; };
   const std::string truth_channel = prefix + "ATT_TRUTH";
   const std::string reference_channel = prefix + "ATT_REFERENCE";
   const std::string estimate_channel = prefix + "ATT_ESTIMATE";
@@ -144,17 +147,17 @@ nlohmann::json summarizeLog(const std::string& log_path, const std::string& pref
     if (event->channel == truth_channel) {
       attitude_truth_t truth{};
       if (decodeEvent(*event, &truth)) {
-        truth_by_time[truth.header.sim_utime] = Quaternion::fromArray(truth.q_ib);
+        truth_by_time[truth.header.sim_utime] = toQ4(truth.q_ib);
       }
     } else if (event->channel == reference_channel) {
       attitude_reference_t reference{};
       if (decodeEvent(*event, &reference)) {
-        references.emplace_back(reference.header.sim_utime, Quaternion::fromArray(reference.q_ib));
+        references.emplace_back(reference.header.sim_utime, toQ4(reference.q_ib));
       }
     } else if (event->channel == estimate_channel) {
       attitude_estimate_t estimate{};
       if (decodeEvent(*event, &estimate)) {
-        estimates.emplace_back(estimate.header.sim_utime, Quaternion::fromArray(estimate.q_ib));
+        estimates.emplace_back(estimate.header.sim_utime, toQ4(estimate.q_ib));
       }
     }
   }
@@ -193,13 +196,15 @@ nlohmann::json summarizeLog(const std::string& log_path, const std::string& pref
     channel_json[name] = entry;
   }
 
-  auto againstTruth = [&](const std::vector<std::pair<std::int64_t, Quaternion>>& series) {
+  auto againstTruth = [&](const std::vector<std::pair<std::int64_t, Q4>>& series) {
     std::vector<TimedAngle> out;
-    for (const auto& [sim_utime, q] : series) {
+    for (const auto& [sim_utime, q4] : series) {
       const auto truth = truth_by_time.find(sim_utime);
+      const Quaternion q = Quaternion::fromArray(q4.data());
       if (truth == truth_by_time.end() || !q.allFinite() || q.norm() < 0.5) continue;
       out.push_back({static_cast<double>(sim_utime) * kSecondsPerMicro,
-                     angleBetween(truth->second, q.normalized()) * kDegPerRad});
+                     angleBetween(Quaternion::fromArray(truth->second.data()), q.normalized()) *
+                         kDegPerRad});
     }
     std::sort(out.begin(), out.end(),
               [](const TimedAngle& a, const TimedAngle& b) { return a.t_s < b.t_s; });

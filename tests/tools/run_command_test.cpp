@@ -18,6 +18,9 @@
 #include <thread>
 #include <vector>
 
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+
 #include "core/network_namespace.hpp"
 
 namespace fs = std::filesystem;
@@ -284,6 +287,94 @@ TEST_F(RunCommandTest, BadScenarioFailsNamingTheKeyBeforeStartingAnything) {
             2);
   EXPECT_NE(readFile(work_ / "attsim.stderr").find("controller.rate_hz"), std::string::npos);
   EXPECT_FALSE(fs::exists(run_dir));
+}
+
+// Real processes from here on (found next to attsim in the build tree).
+
+// Payloads of the channels by (publisher_id, seq), header.utime (bytes 8..15: after the 8-byte
+// fingerprint, the first header field) zeroed: everything else must be deterministic.
+std::map<std::string, std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::uint8_t>>>
+deterministicPayloads(const fs::path& log_path, const std::vector<std::string>& channels) {
+  std::map<std::string, std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::uint8_t>>>
+      out;
+  lcm::LogFile log(log_path.string(), "r");
+  EXPECT_TRUE(log.good()) << log_path;
+  for (const lcm::LogEvent* e = log.readNextEvent(); e != nullptr; e = log.readNextEvent()) {
+    if (std::find(channels.begin(), channels.end(), e->channel) == channels.end()) continue;
+    const auto* bytes = static_cast<const std::uint8_t*>(e->data);
+    std::vector<std::uint8_t> payload(bytes, bytes + e->datalen);
+    if (payload.size() < 40) continue;
+    auto be64 = [&](std::size_t at) {
+      std::uint64_t v = 0;
+      for (std::size_t i = 0; i < 8; ++i) v = (v << 8) | payload[at + i];
+      return static_cast<std::int64_t>(v);
+    };
+    const std::int64_t seq = be64(24);
+    const std::int64_t publisher_id = be64(32);
+    std::fill(payload.begin() + 8, payload.begin() + 16, std::uint8_t{0});
+    out[e->channel][{publisher_id, seq}] = payload;
+  }
+  return out;
+}
+
+TEST_F(RunCommandTest, DefaultScenarioLockstepRunCompletesWithSaneSummary) {
+  const fs::path run_dir = work_ / "run";
+  ASSERT_EQ(runAttsim({"run", "--duration", "30", "--out", run_dir.string(), "--progress", "plain"}),
+            0)
+      << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
+  for (const char* file : {"scenario.yaml", "summary.json", "log.lcm", "dynamics.log", "gyro.log",
+                           "star_tracker.log", "controller.log", "logger.log"}) {
+    EXPECT_TRUE(fs::exists(run_dir / file)) << file;
+  }
+  const nlohmann::json s = summary(run_dir);
+  EXPECT_EQ(s["status"], "complete");
+  EXPECT_DOUBLE_EQ(s["sim_time_reached_s"].get<double>(), 30.0);
+  EXPECT_EQ(s["restarts"], 0);
+  const nlohmann::json& channels = s["log_summary"]["channels"];
+  // Every instant of the schedule is in the log once, t = 0 and t = 30 s included (protocol.md).
+  constexpr double kDurationS = 30.0;
+  const std::map<std::string, double> rates_hz{{"ATT_TRUTH", 100.0}, {"GYRO", 100.0},
+                                               {"STAR_TRACKER", 5.0}, {"ACTUATOR_CMD", 20.0},
+                                               {"ATT_ESTIMATE", 20.0}, {"ATT_REFERENCE", 20.0}};
+  for (const auto& [channel, rate_hz] : rates_hz) {
+    ASSERT_TRUE(channels.contains(channel)) << channel;
+    EXPECT_EQ(channels[channel]["messages"].get<int>(),
+              static_cast<int>(std::lround(kDurationS * rate_hz)) + 1)
+        << channel;
+    EXPECT_EQ(channels[channel]["seq_gaps"], 0) << channel;
+  }
+  // Detumble from 0.023 rad/s: the estimator, started from the first star-tracker sample, stays
+  // within a few star-tracker sigmas (5" cross, 40" roll); 0.05° = 180" is a generous bound that
+  // a sign or frame error (tens of degrees) cannot meet.
+  constexpr double kMaxEstimationErrorDeg = 0.05;
+  const nlohmann::json& estimation = s["log_summary"]["estimation_error_deg"];
+  EXPECT_EQ(estimation["count"].get<int>(), 601);
+  EXPECT_LT(estimation["max"].get<double>(), kMaxEstimationErrorDeg);
+  EXPECT_GT(estimation["max"].get<double>(), 0.0) << "noise-free estimate is suspicious";
+  EXPECT_GT(s["real_time_factor"].get<double>(), 1.0) << "lockstep runs faster than real time";
+}
+
+TEST_F(RunCommandTest, SameLockstepRunTwiceGivesIdenticalTruthAndCommandPayloads) {
+  const std::vector<std::string> channels{"ATT_TRUTH", "ACTUATOR_CMD"};
+  std::vector<decltype(deterministicPayloads({}, {}))> runs;
+  for (const char* name : {"first", "second"}) {
+    const fs::path run_dir = work_ / name;
+    ASSERT_EQ(runAttsim({"run", "--duration", "20", "--out", run_dir.string(), "--progress",
+                         "none"}),
+              0)
+        << readFile(work_ / "attsim.stderr");
+    runs.push_back(deterministicPayloads(run_dir / "log.lcm", channels));
+  }
+  for (const auto& channel : channels) {
+    EXPECT_EQ(runs[0][channel].size(), runs[1][channel].size()) << channel;
+    EXPECT_GT(runs[0][channel].size(), 100U) << channel;
+    std::size_t differing = 0;
+    for (const auto& [key, payload] : runs[0][channel]) {
+      const auto other = runs[1][channel].find(key);
+      if (other == runs[1][channel].end() || other->second != payload) ++differing;
+    }
+    EXPECT_EQ(differing, 0U) << channel;
+  }
 }
 
 }  // namespace
