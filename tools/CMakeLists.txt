@@ -2,6 +2,9 @@
 add_executable(attsim attsim_main.cpp run_command.cpp)
 # spy/status (owner: view), report (owner: report), montecarlo (owner: montecarlo)
 target_sources(attsim PRIVATE view_commands.cpp report_command.cpp montecarlo_command.cpp)
+target_sources(attsim PRIVATE view_status.cpp)  # attsim status table (owner: view)
+target_compile_definitions(attsim PRIVATE ATTSIM_TYPES_JAR_PATH="${ATTSIM_TYPES_JAR}"
+  ATTSIM_LCM_JAR_PATH="${LCM_JAR}" ATTSIM_JCHART2D_JAR_PATH="${JCHART2D_JAR}")
 target_include_directories(attsim PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(attsim PRIVATE ATTSIM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(attsim PRIVATE CLI11::CLI11 attsim_warnings)
