@@ -176,8 +176,15 @@ RunResult runOne(const CampaignConfig& config, int index) {
 
 std::vector<RunResult> runCampaign(const CampaignConfig& config) {
   config.validate();
-  // A bad base scenario or vary key fails the whole campaign before any run (run 0's sets).
-  (void)Scenario::load(config.scenario_file, runSets(config, 0));
+  // A bad base scenario or an unknown vary key fails the whole campaign before any run; a drawn
+  // value the scenario rejects fails only its run (runOne).
+  CampaignConfig base_config = config;
+  base_config.vary.clear();
+  const Scenario base = Scenario::load(config.scenario_file, runSets(base_config, 0));
+  for (const VarySpec& v : config.vary) {
+    if (!base.has(v.key)) throw ScenarioError("--vary " + v.key + ": no such scenario key");
+    (void)base.getDouble(v.key);  // throws ScenarioError if the key is not a number
+  }
 
   std::vector<int> indices;
   for (int i = config.shard_index; i < config.runs; i += config.shard_count) indices.push_back(i);

@@ -167,6 +167,16 @@ TEST(MonteCarloCampaign, BadVariedKeyFailsBeforeAnyRun) {
   c.vary.push_back(parseVarySpec("sensors.gyro.no_such_key=normal(0,1)"));
   EXPECT_THROW(runCampaign(c), ScenarioError);
   c.vary.pop_back();
+  // A draw the scenario rejects (negative sigma) fails that run only.
+  c.vary.push_back(parseVarySpec("sensors.star_tracker.sigma_roll_arcsec=uniform(-2,-1)"));
+  c.duration_s = 1.0;
+  const std::vector<RunResult> results = runCampaign(c);
+  ASSERT_EQ(results.size(), 2u);
+  for (const RunResult& r : results) {
+    EXPECT_FALSE(r.ok);
+    EXPECT_NE(csvRow(r).find("error: "), std::string::npos);
+  }
+  c.vary.pop_back();
   c.shard_index = 3;
   c.shard_count = 3;
   EXPECT_THROW(runCampaign(c), MonteCarloError);
