@@ -3,9 +3,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
-#include <cerrno>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -45,7 +45,9 @@ constexpr double kStatusOnceListenS = 2.5;
 constexpr double kStatusRefreshS = 1.0;
 
 std::atomic<bool> g_stop{false};
-void onStopSignal(int) { g_stop = true; }
+void onStopSignal(int) {
+  g_stop = true;
+}
 
 std::int64_t monotonicMicros() {
   return std::chrono::duration_cast<std::chrono::microseconds>(
@@ -81,8 +83,8 @@ bool applyRunDir(ViewOptions& o, std::string* error) {
     const pid_t pid = launcher.value("pid", 0);
     if (pid <= 0 || !joinNetworkNamespaceOf(pid, error)) {
       if (error->empty()) *error = "no launcher pid in launcher.json";
-      *error = "the run in " + o.run_dir + " is isolated and its namespace cannot be joined: " +
-               *error + " (has it ended?)";
+      *error = "the run in " + o.run_dir +
+               " is isolated and its namespace cannot be joined: " + *error + " (has it ended?)";
       return false;
     }
   }
@@ -135,8 +137,8 @@ int runSpy(ViewOptions o) {
   ::setenv("CLASSPATH", jar.c_str(), 1);
   const std::string class_path =
       std::string(ATTSIM_LCM_JAR_PATH) + ":" + std::string(ATTSIM_JCHART2D_JAR_PATH);
-  std::vector<std::string> args = {"java", "-Djava.net.preferIPv4Stack=true", "-Xmx128m", "-cp",
-                                   class_path, "lcm.spy.Spy"};
+  std::vector<std::string> args = {
+      "java", "-Djava.net.preferIPv4Stack=true", "-Xmx128m", "-cp", class_path, "lcm.spy.Spy"};
   // lcm.spy.Spy's main (LCM 1.3.1) takes `-l URL`, `--lcm-url URL` or `--lcm-url=URL`.
   if (!o.lcm_url.empty()) {
     args.emplace_back("-l");
@@ -173,8 +175,8 @@ int runStatus(ViewOptions o) {
   }
   lcm::LCM lcm(o.lcm_url);
   if (!lcm.good()) {
-    std::cerr << "attsim status: cannot open LCM"
-              << (o.lcm_url.empty() ? "" : " at " + o.lcm_url) << std::endl;
+    std::cerr << "attsim status: cannot open LCM" << (o.lcm_url.empty() ? "" : " at " + o.lcm_url)
+              << std::endl;
     return 1;
   }
   StatusTable table;
@@ -208,8 +210,10 @@ int runStatus(ViewOptions o) {
     spinFor(kStatusRefreshS);
     const std::int64_t now = monotonicMicros();
     // Home + clear screen, then the table: refreshes in place like top.
-    std::cout << "\033[H\033[2J" << "attsim status  (" << o.prefix << "HEARTBEAT, "
-              << static_cast<int>(1e-6 * static_cast<double>(now - start_us)) << " s; Ctrl-C quits)\n"
+    std::cout << "\033[H\033[2J"
+              << "attsim status  (" << o.prefix << "HEARTBEAT, "
+              << static_cast<int>(1e-6 * static_cast<double>(now - start_us))
+              << " s; Ctrl-C quits)\n"
               << table.render(now) << std::flush;
   }
   return 0;

@@ -20,22 +20,30 @@ std::string StatusTable::stateName(const ProcessStatusRow& row, std::int64_t now
   const double silent_s = 1e-6 * static_cast<double>(now_us - row.received_us);
   if (silent_s > kStatusStaleAfterS) return "STALE";
   switch (row.last.state) {
-    case heartbeat_t::STATE_STARTING: return "STARTING";
-    case heartbeat_t::STATE_RUNNING: return "RUNNING";
-    case heartbeat_t::STATE_STALLED: return "STALLED";
-    case heartbeat_t::STATE_PAUSED: return "PAUSED";
-    case heartbeat_t::STATE_STOPPING: return "STOPPING";
-    case heartbeat_t::STATE_ERROR: return "ERROR";
-    default: return "STATE" + std::to_string(static_cast<int>(row.last.state));
+    case heartbeat_t::STATE_STARTING:
+      return "STARTING";
+    case heartbeat_t::STATE_RUNNING:
+      return "RUNNING";
+    case heartbeat_t::STATE_STALLED:
+      return "STALLED";
+    case heartbeat_t::STATE_PAUSED:
+      return "PAUSED";
+    case heartbeat_t::STATE_STOPPING:
+      return "STOPPING";
+    case heartbeat_t::STATE_ERROR:
+      return "ERROR";
+    default:
+      return "STATE" + std::to_string(static_cast<int>(row.last.state));
   }
 }
 
 std::string StatusTable::render(std::int64_t now_us) const {
   std::ostringstream out;
   char line[512];
-  std::snprintf(line, sizeof line, "%-24s %8s %-8s %9s %9s %10s %10s %10s %10s %6s %6s %6s %11s %6s  %s\n",
-                "PROCESS", "PID", "STATE", "RATE_HZ", "CFG_HZ", "JIT99_US", "JITMAX_US", "MSGS_IN",
-                "MSGS_OUT", "DECERR", "REJ", "GAPS", "SIM_S", "AGE_S", "NOTE");
+  std::snprintf(line, sizeof line,
+                "%-24s %8s %-8s %9s %9s %10s %10s %10s %10s %6s %6s %6s %11s %6s  %s\n", "PROCESS",
+                "PID", "STATE", "RATE_HZ", "CFG_HZ", "JIT99_US", "JITMAX_US", "MSGS_IN", "MSGS_OUT",
+                "DECERR", "REJ", "GAPS", "SIM_S", "AGE_S", "NOTE");
   out << line;
   for (const auto& [name, row] : rows_) {
     const heartbeat_t& hb = row.last;

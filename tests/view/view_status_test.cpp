@@ -70,8 +70,8 @@ TEST(StatusTable, RenderShowsEveryColumnOfTheHeartbeat) {
                              "JITMAX_US", "MSGS_IN", "MSGS_OUT", "DECERR", "GAPS", "SIM_S"}) {
     EXPECT_NE(text.find(column), std::string::npos) << column;
   }
-  for (const char* value : {"attsim-dynamics", "4242", "RUNNING", "99.50", "100.00", "12.5",
-                            "80.0", " 900 ", "12.346", "lockstep"}) {
+  for (const char* value : {"attsim-dynamics", "4242", "RUNNING", "99.50", "100.00", "12.5", "80.0",
+                            " 900 ", "12.346", "lockstep"}) {
     EXPECT_NE(text.find(value), std::string::npos) << value << " in\n" << text;
   }
 }
