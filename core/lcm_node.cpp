@@ -95,8 +95,8 @@ LcmNode::LcmNode(NodeConfig config)
       url_(resolveLcmUrl(config_.lcm_url)),
       lcm_(url_),
       start_utime_(wallUtimeNow()),
-      publisher_id_(config_.publisher_id > 0 ? config_.publisher_id
-                                             : uniquePublisherId(start_utime_)) {
+      wall_publisher_id_(uniquePublisherId(start_utime_)) {
+  publisher_id_ = config_.publisher_id > 0 ? config_.publisher_id : wall_publisher_id_;
   if (!lcm_.good()) {
     throw NodeError("cannot create LCM for URL '" + url_ +
                     "': check the URL; for udpm:// multicast must be routed on the interface "
@@ -331,13 +331,23 @@ void LcmNode::requestResend(const std::string& channel, std::int64_t first_seq,
 bool LcmNode::requestMissing(const std::string& channel) {
   const std::string full = channelName(channel);
   bool sent = false;
+  bool owed_from_start = false;
   for (auto& subscription : subscriptions_) {
     if (subscription->options().delivery != Delivery::InOrder) continue;
+    if (subscription->pattern() == full && subscription->options().owed_from_seq0) {
+      owed_from_start = true;
+    }
     for (const auto& [key, stream] : subscription->streams()) {
       if (key.first != full) continue;
       sendResendRequest(full, stream.next_seq, -1);
       sent = true;
     }
+  }
+  // Nothing received yet on a stream owed from seq 0 (e.g. the first messages went out before we
+  // subscribed): ask for everything, otherwise a lockstep run could wait forever at t = 0.
+  if (!sent && owed_from_start) {
+    sendResendRequest(full, 0, -1);
+    sent = true;
   }
   return sent;
 }
@@ -381,9 +391,9 @@ void LcmNode::handleResendRequest(const lcm::ReceiveBuffer& rbuf, const std::str
     }
     return;
   }
-  // Our own request, looped back. With deterministic ids (lockstep: --instance) two processes
-  // may share a publisher_id, so the requester's name must match too.
-  if (request.header.publisher_id == publisher_id_ &&
+  // Our own request, looped back (requests carry the unique start-time id; the name is checked
+  // too, belt and braces).
+  if (request.header.publisher_id == wall_publisher_id_ &&
       request.requester == config_.prefix + config_.process_name) {
     return;
   }

@@ -255,7 +255,8 @@ class LcmNode {
   void requestResend(const std::string& channel, std::int64_t first_seq, std::int64_t last_seq);
   // Lockstep helper: for every InOrder stream on prefix + channel (each publisher followed), asks
   // for everything from the next seq it is owed (use it when a message due by now has not arrived).
-  // False if none.
+  // With nothing received yet on an InOrder subscription owed from seq 0, asks for seq 0 onwards.
+  // False if no request was sent.
   bool requestMissing(const std::string& channel);
 
   // Periodic wall-clock timer (CLOCK_MONOTONIC, absolute deadlines, missed ticks skipped).
@@ -314,7 +315,10 @@ class LcmNode {
     Msg out = msg;
     out.header.utime = wallUtimeNow();
     out.header.seq = history.next_seq;
-    out.header.publisher_id = publisher_id_;
+    // Heartbeats and resend requests are wall-clock traffic, never part of a deterministic
+    // payload: they carry the start-time id so that processes sharing a lockstep --instance id
+    // stay distinct streams (and a restart is still a larger id).
+    out.header.publisher_id = internal ? wall_publisher_id_ : publisher_id_;
     const int size = out.getEncodedSize();
     std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
     if (size <= 0 || out.encode(bytes.data(), 0, size) != size) {
@@ -353,7 +357,8 @@ class LcmNode {
   std::string url_;
   lcm::LCM lcm_;
   std::int64_t start_utime_ = 0;
-  std::int64_t publisher_id_ = 0;
+  std::int64_t publisher_id_ = 0;       // data messages (lockstep: deterministic --instance)
+  std::int64_t wall_publisher_id_ = 0;  // heartbeats and resend requests: unique start time
   int wake_pipe_[2] = {-1, -1};  // stop() writes here to wake ppoll from another thread
   std::atomic<bool> stop_requested_{false};
   std::exception_ptr pending_exception_;

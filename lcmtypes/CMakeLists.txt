@@ -28,6 +28,9 @@ add_library(attsim_lcmtypes INTERFACE)
 add_dependencies(attsim_lcmtypes attsim_lcmtypes_gen)
 target_include_directories(attsim_lcmtypes SYSTEM INTERFACE ${cpp_dir})
 target_link_libraries(attsim_lcmtypes INTERFACE PkgConfig::LCM)
+# LCM 1.3.1's lcm_coretypes.h decodes doubles through an int64_t* (a strict-aliasing violation):
+# GCC 12 at -O3 then returned zeros for decoded double arrays. Every user of the types gets the flag.
+target_compile_options(attsim_lcmtypes INTERFACE -fno-strict-aliasing)
 
 add_custom_command(
   OUTPUT ${ATTSIM_TYPES_JAR}

@@ -327,6 +327,47 @@ TEST(LcmNode, RequestMissingAsksForEverythingFromTheNextOwedSeq) {
   EXPECT_EQ(resend_log.requests[0].last_seq, -1);
 }
 
+// The first messages of a lockstep run can go out before a consumer subscribed: a consumer owed
+// everything from seq 0 that has received nothing must still be able to ask, or it waits forever.
+TEST(LcmNode, RequestMissingWithNothingReceivedAsksFromSeqZeroWhenOwedFromStart) {
+  LcmNode node(memqConfig());
+  Received received;
+  SubscribeOptions options;
+  options.delivery = Delivery::InOrder;
+  options.owed_from_seq0 = true;
+  subscribeRecording(node, received, options);
+  ResendLog resend_log;
+  subscribeResendLog(node, resend_log);
+
+  EXPECT_TRUE(node.requestMissing("GYRO"));
+  ASSERT_TRUE(node.spinUntil([&] { return resend_log.requests.size() == 1; }, kDeliveryTimeoutS));
+  EXPECT_EQ(resend_log.requests[0].channel, node.channelName("GYRO"));
+  EXPECT_EQ(resend_log.requests[0].first_seq, 0);
+  EXPECT_EQ(resend_log.requests[0].last_seq, -1);
+}
+
+// Lockstep processes share deterministic --instance ids on their data; heartbeats and resend
+// requests are wall-clock traffic and keep a unique start-time id, so a HEARTBEAT subscriber
+// follows each process as its own stream.
+TEST(LcmNode, InstanceIdGoesOnDataWhileHeartbeatsKeepAUniqueId) {
+  NodeConfig first_config = memqConfig("first");
+  first_config.publisher_id = 1;
+  first_config.heartbeat_period_s = 0.05;
+  LcmNode node(first_config);
+  std::vector<heartbeat_t> heartbeats;
+  node.subscribe<heartbeat_t>(
+      "HEARTBEAT", [&](const heartbeat_t& msg, const RxInfo&) { heartbeats.push_back(msg); });
+  Received received;
+  subscribeRecording(node, received);
+  node.publish("GYRO", makeGyro(0));
+  ASSERT_TRUE(node.spinUntil([&] { return !heartbeats.empty() && !received.seqs.empty(); },
+                             kDeliveryTimeoutS));
+  EXPECT_EQ(received.messages[0].header.publisher_id, 1);
+  EXPECT_EQ(node.publisherId(), 1);
+  EXPECT_NE(heartbeats[0].header.publisher_id, 1);
+  EXPECT_GE(heartbeats[0].header.publisher_id, node.startUtime());
+}
+
 TEST(LcmNode, AnswersResendRequestsWithTheSameBytes) {
   LcmNode node(memqConfig());
   // Raw capture of what goes on the bus for GYRO.
