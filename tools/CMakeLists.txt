@@ -31,9 +31,4 @@ add_library(attsim_report STATIC report_builder.cpp)
 target_include_directories(attsim_report PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_report PUBLIC attsim_math attsim_allan
   PRIVATE attsim_log attsim_scenario nlohmann_json::nlohmann_json attsim_warnings)
-# -fno-strict-aliasing: LCM 1.3.1 lcm_coretypes.h decodes doubles through an int64_t*.
-target_compile_options(attsim_report PRIVATE -fno-strict-aliasing)
 target_link_libraries(attsim PRIVATE attsim_report)
-# LCM 1.3.1's lcm_coretypes.h decodes doubles through an int64_t* (a strict-aliasing violation):
-# with GCC 12 -O3 a decoded double q_ib[4] read back as zeros in run_summary.cpp (seen here).
-target_compile_options(attsim PRIVATE -fno-strict-aliasing)

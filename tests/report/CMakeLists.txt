@@ -2,7 +2,6 @@
 add_executable(report_tests report_test.cpp)
 target_link_libraries(report_tests PRIVATE attsim_report attsim_log attsim_scenario attsim_node
   GTest::gtest_main attsim_warnings)
-target_compile_options(report_tests PRIVATE -fno-strict-aliasing)  # LCM 1.3.1 coretypes
 target_compile_definitions(report_tests PRIVATE ATTSIM_BINARY="$<TARGET_FILE:attsim>")
 add_dependencies(report_tests attsim attsim-dynamics attsim-gyro attsim-star-tracker
   attsim-controller attsim-logger)

@@ -5,8 +5,6 @@ target_link_libraries(attsim_test_standin PRIVATE attsim_node attsim_scenario at
 add_executable(run_command_tests run_command_test.cpp)
 target_link_libraries(run_command_tests
   PRIVATE attsim_node nlohmann_json::nlohmann_json GTest::gtest PkgConfig::LCM attsim_warnings)
-# LCM 1.3.1 decodes doubles through an int64_t* (strict aliasing): see tools/CMakeLists.txt.
-target_compile_options(run_command_tests PRIVATE -fno-strict-aliasing)
 target_compile_definitions(run_command_tests PRIVATE
   ATTSIM_BINARY="$<TARGET_FILE:attsim>"
   ATTSIM_TEST_STANDIN="$<TARGET_FILE:attsim_test_standin>")
