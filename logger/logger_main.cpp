@@ -22,6 +22,9 @@
 #include "logger/sequence_tracker.hpp"
 
 namespace {
+// [s] wall time a stream that is not behind the others may stay quiet before the logger asks
+// its owner for anything after its last seq (a lost final message shows no hole).
+constexpr double kQuietTailRequestS = 0.25;
 
 using attsim::logger::SequenceTracker;
 
@@ -134,17 +137,19 @@ class Recorder {
         hole.next_request_s = now_s + options_.resend_retry_s;
       } else {
         hole.active = false;
-        // A lost last message shows no hole: ask when the stream lags the others and has not
-        // moved for a while.
-        if (stream.complete_sim_utime < most_complete) {
-          if (hole.tail_complete != stream.complete_sim_utime) {
-            hole.tail_complete = stream.complete_sim_utime;
-            hole.tail_since_s = now_s;
-          } else if (now_s - hole.tail_since_s > options_.resend_retry_s &&
-                     now_s >= hole.next_request_s) {
+        // A lost last message shows no hole: ask when the stream has not moved for a while and
+        // either lags the others, or has been quiet long enough that its very last message (the
+        // end of a run, or of the only stream) may be the one lost.
+        if (hole.tail_complete != stream.complete_sim_utime) {
+          hole.tail_complete = stream.complete_sim_utime;
+          hole.tail_since_s = now_s;
+        } else {
+          const bool lagging = stream.complete_sim_utime < most_complete;
+          const double wait_s = lagging ? options_.resend_retry_s : kQuietTailRequestS;
+          if (now_s - hole.tail_since_s > wait_s && now_s >= hole.next_request_s) {
             node_.requestResend(stripPrefix(key.first), stream.next_contiguous, -1);
             ++resend_requests_;
-            hole.next_request_s = now_s + options_.resend_retry_s;
+            hole.next_request_s = now_s + wait_s;
           }
         }
       }
