@@ -10,7 +10,12 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <filesystem>
 #include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/scenario.hpp"
 
 namespace attsim::tools {
 
@@ -108,6 +113,34 @@ bool joinNetworkNamespaceOf(pid_t pid, std::string* error) {
     return false;
   }
   ::close(fd);
+  return true;
+}
+
+
+bool attachToRunDir(const std::string& run_dir, std::string* lcm_url, std::string* prefix,
+                    std::string* error) {
+  if (run_dir.empty()) return true;
+  const std::filesystem::path dir(run_dir);
+  try {
+    const Scenario scenario = Scenario::load((dir / "scenario.yaml").string());
+    if (lcm_url->empty()) *lcm_url = scenario.getString("run.lcm_url");
+    if (prefix->empty()) *prefix = scenario.getString("run.prefix");
+  } catch (const ScenarioError& e) {
+    *error = e.what();
+    return false;
+  }
+  std::ifstream in(dir / "launcher.json");
+  if (!in) return true;
+  const nlohmann::json launcher = nlohmann::json::parse(in, nullptr, false);
+  if (launcher.is_object() && launcher.value("isolated", false)) {
+    const pid_t pid = launcher.value("pid", 0);
+    if (pid <= 0 || !joinNetworkNamespaceOf(pid, error)) {
+      if (error->empty()) *error = "no launcher pid in launcher.json";
+      *error = "the run in " + run_dir + " is isolated and its namespace cannot be joined: " +
+               *error + " (has it ended?)";
+      return false;
+    }
+  }
   return true;
 }
 

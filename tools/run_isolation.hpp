@@ -21,4 +21,10 @@ bool enterPrivateNetworkNamespace(std::string* error);
 // e.g. an isolated launcher found through its run directory. False with *error on failure.
 bool joinNetworkNamespaceOf(pid_t pid, std::string* error);
 
+// Attaches this process to the run in run_dir (written by `attsim run`): fills *lcm_url and
+// *prefix from its scenario.yaml when they are empty, and joins the network namespace of an
+// isolated run (launcher pid in launcher.json). Must run before any LCM instance is created.
+bool attachToRunDir(const std::string& run_dir, std::string* lcm_url, std::string* prefix,
+                    std::string* error);
+
 }  // namespace attsim::tools

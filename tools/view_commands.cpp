@@ -63,32 +63,8 @@ struct ViewOptions {
   bool once = false;
 };
 
-// Takes URL and prefix from the run directory (unless given) and joins the network namespace of
-// an isolated run (its launcher pid is in launcher.json). Must run before any LCM instance.
 bool applyRunDir(ViewOptions& o, std::string* error) {
-  if (o.run_dir.empty()) return true;
-  const fs::path dir(o.run_dir);
-  try {
-    const Scenario scenario = Scenario::load((dir / "scenario.yaml").string());
-    if (o.lcm_url.empty()) o.lcm_url = scenario.getString("run.lcm_url");
-    if (o.prefix.empty()) o.prefix = scenario.getString("run.prefix");
-  } catch (const ScenarioError& e) {
-    *error = e.what();
-    return false;
-  }
-  std::ifstream in(dir / "launcher.json");
-  if (!in) return true;
-  const nlohmann::json launcher = nlohmann::json::parse(in, nullptr, false);
-  if (launcher.is_object() && launcher.value("isolated", false)) {
-    const pid_t pid = launcher.value("pid", 0);
-    if (pid <= 0 || !joinNetworkNamespaceOf(pid, error)) {
-      if (error->empty()) *error = "no launcher pid in launcher.json";
-      *error = "the run in " + o.run_dir +
-               " is isolated and its namespace cannot be joined: " + *error + " (has it ended?)";
-      return false;
-    }
-  }
-  return true;
+  return attachToRunDir(o.run_dir, &o.lcm_url, &o.prefix, error);
 }
 
 // The types jar: --types-jar, $ATTSIM_TYPES_JAR, next to the build tree of this binary
