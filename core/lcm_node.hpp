@@ -289,6 +289,9 @@ class LcmNode {
   // For messages that decoded but failed the caller's content checks (NaN, bad sizes).
   void countRejected();
   void countRejected(const std::string& channel, const std::string& reason);
+  // For a process that sequences some inputs itself (the logger's raw subscription): adds its
+  // newly found missing seq numbers to the heartbeat's seq_gaps.
+  void addSeqGaps(std::int64_t missing) { counters_.seq_gaps += missing; }
 
   // The underlying LCM, e.g. for raw publish in tests or lcm::LogFile-free tools.
   lcm::LCM& lcm() { return lcm_; }

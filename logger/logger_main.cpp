@@ -91,6 +91,13 @@ class Recorder {
 
   void flushAndReport() {
     writer_.flush();
+    // The heartbeat's seq_gaps: the gaps this tracker found (LcmNode cannot see into the raw
+    // subscription). Same meaning as LcmNode's own count: missing when found, resent or not.
+    const std::int64_t gaps = tracker_.totalGapsDetected();
+    if (gaps > gaps_in_heartbeat_) {
+      node_.addSeqGaps(gaps - gaps_in_heartbeat_);
+      gaps_in_heartbeat_ = gaps;
+    }
     const std::int64_t complete = tracker_.completeSimUtime();
     if (complete >= 0) {
       attsim::log_progress_t progress{};
@@ -256,6 +263,7 @@ class Recorder {
   SequenceTracker tracker_;
   std::map<SequenceTracker::Key, HoleState> holes_;
   std::int64_t last_reported_complete_ = -1;
+  std::int64_t gaps_in_heartbeat_ = 0;  // [-] tracker gaps already added to the node's seq_gaps
   std::int64_t resend_requests_ = 0;
 };
 

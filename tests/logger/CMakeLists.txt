@@ -14,6 +14,7 @@ target_link_libraries(attsim_log_test_publisher PRIVATE attsim_node attsim_warni
 foreach(case
     ScenarioEventAndZeroGapsInLockstepUnderFivePercentLoss
     RealtimeCountsGapsUnderLossAndAgreesWithLogInfo
+    HeartbeatSeqGapsCountTheGapsOfALossyStream
     KillNineLeavesEverythingUpToTheLastFlushReadable
     SplitPartsStayUnderTheLimitAndReadBackWhole
     LcmLoggerAndLcmLogplayerInteroperate)

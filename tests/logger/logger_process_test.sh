@@ -88,6 +88,23 @@ case "$case_name" in
     check "GYRO count + gaps" "$((count + gaps))" -le 3000
     check "logger's GYRO missing count equals log info's" "$missing" -eq "$gaps"
     ;;
+  HeartbeatSeqGapsCountTheGapsOfALossyStream)
+    # The logger's own HEARTBEAT (which it records too) carries the gaps its tracker found.
+    lossy 5
+    start_logger "$work/log.lcm" --clock realtime
+    "$publisher" --lcm-url "$url" --count 3000 --rate 1500 --linger 2.5 > /dev/null
+    stop_logger
+    detected=$(grep "GYRO publisher" "$work/logger.err" | grep -o "gaps detected [0-9]*" | awk '{print $3}')
+    check "GYRO gaps detected under 5 % loss" "$detected" -gt 0
+    "$cli" export "$work/log.lcm" --csv "$work/csv" --channels HEARTBEAT > /dev/null
+    # Largest seq_gaps of the logger's heartbeats (columns looked up by name).
+    hb_gaps=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
+      $col["process"] == "attsim-logger" && $col["seq_gaps"] > max { max = $col["seq_gaps"] }
+      END { print max + 0 }' "$work/csv/HEARTBEAT.csv")
+    # Heartbeats are lossy too, and the last ones may precede the last gaps: > 0 and <= total.
+    check "seq_gaps in the logger's heartbeat" "$hb_gaps" -gt 0
+    check "heartbeat seq_gaps vs gaps detected at exit" "$hb_gaps" -le "$detected"
+    ;;
   KillNineLeavesEverythingUpToTheLastFlushReadable)
     start_logger "$work/log.lcm" --clock realtime --flush-interval 50
     "$publisher" --lcm-url "$url" --count 3000 --rate 1000 --linger 0 > /dev/null &
