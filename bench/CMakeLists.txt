@@ -8,3 +8,9 @@ foreach(bench IN LISTS ATTSIM_BENCHES)
   add_executable(${bench} ${bench}.cpp)
   target_link_libraries(${bench} PRIVATE ${${bench}_LIBS} benchmark::benchmark attsim_warnings)
 endforeach()
+
+# Plain programs (no Google Benchmark): bench/run drives them.
+add_executable(in_process_bench in_process_bench.cpp)  # in-process real-time factor
+target_link_libraries(in_process_bench PRIVATE attsim_in_process attsim_scenario attsim_warnings)
+add_executable(lcm_floor_bench lcm_floor_bench.cpp)  # LCM ping-pong latency and pub-sub rate
+target_link_libraries(lcm_floor_bench PRIVATE PkgConfig::LCM attsim_warnings)
