@@ -49,7 +49,14 @@ orbit:
   altitude: 500e3          # [m] circular orbit altitude above the mean equatorial radius
   inclination_deg: 97.4    # [deg] (Sun-synchronous at 500 km)
   raan_deg: 0              # [deg] right ascension of the ascending node
-  phase_deg: 0             # [deg] argument of latitude at t = 0
+  phase_deg: 270           # [deg] argument of latitude at t = 0. 270: the run starts over the
+                           #   south, where the orbit's zenith is near inertial -z, so the star
+                           #   tracker (boresight body -z, see q_bs) sees the sky in the default
+                           #   run's detumble, slew and hold (inertial, body z kept along inertial z)
+                           #   and in the nadir track (boresight at zenith). At phase 0 the Earth
+                           #   entered its exclusion cone (limb + 20°) at 61 s and the hold
+                           #   coasted on the gyro alone (status 2 from 61 s to 517 s). The Sun (+x inertial)
+                           #   stays > 50° from the boresight throughout (exclusion 30°).
   mu: 3.986004418e14       # [m^3/s^2] Earth's gravitational parameter (IERS/WGS 84)
 
 disturbances:

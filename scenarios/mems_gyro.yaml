@@ -4,6 +4,10 @@
 #   attsim run scenarios/mems_gyro.yaml
 # Data-sheet keys are converted to SI on load (arw, bias_instability, initial_bias_b); see
 # sensors/README.md for the sources and for how bias_instability is modelled.
+# Look at: ATT_ESTIMATE.sigma_att_rad and the estimation error (attsim report: estimation error
+# with ±3σ), both many times the default gyro's (in-process, 50-200 s: ~80" vs ~2" RMS), because
+# between star-tracker samples the attitude drifts by the MEMS ARW (8.7e-5 rad/√s · √0.2 s ≈ 8")
+# and the Gauss-Markov bias, which the MEKF does not model (rrw 0); the 3σ band still covers it.
 sensors:
   gyro:
     arw_deg_per_sqrt_hr: 0.3            # [deg/sqrt(h)] angle random walk -> arw = 8.73e-5 rad/sqrt(s)

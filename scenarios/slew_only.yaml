@@ -1,5 +1,9 @@
 # A 90° slew about body z from rest, then hold: no detumble phase, a short run.
 # Laid over the embedded default (scenarios/default.yaml): only the keys named here change.
+#   attsim run scenarios/slew_only.yaml
+# Look at: summary.json segments[1] (the slew): settle_time_s, a little over the profile's
+# duration (~40 s at controller.limits.max_rate 0.05 rad/s); ATT_REFERENCE.omega_b rising, coasting
+# and braking about z; the last hold at arcseconds.
 run:
   duration: 200.0          # [s]
 spacecraft:

@@ -30,3 +30,11 @@ target_link_libraries(montecarlo_tests PRIVATE attsim_montecarlo GTest::gtest_ma
 target_compile_definitions(montecarlo_tests PRIVATE ATTSIM_BINARY="$<TARGET_FILE:attsim>")
 add_dependencies(montecarlo_tests attsim)
 gtest_discover_tests(montecarlo_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 LABELS tools)
+# Example scenarios (owner: launcher): every scenarios/*.yaml resolves; each example's physics,
+# in-process (no LCM traffic).
+add_executable(scenario_examples_tests scenario_examples_test.cpp)
+target_link_libraries(scenario_examples_tests PRIVATE attsim_in_process attsim_dynamics_config
+  attsim_dynamics_model attsim_scenario GTest::gtest_main attsim_warnings)
+target_compile_definitions(scenario_examples_tests PRIVATE
+  ATTSIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
+gtest_discover_tests(scenario_examples_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS tools)
