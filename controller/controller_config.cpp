@@ -486,6 +486,7 @@ void LockstepInputQueue::noteSeen(SimMicros t) {
 }
 
 void LockstepInputQueue::addGyro(SimMicros t, const GyroIncrement& sample, bool usable) {
+  if (t <= delivered_until_) return;
   noteSeen(t);
   last_gyro_ = std::max(last_gyro_, t);
   Entry e;
@@ -495,6 +496,7 @@ void LockstepInputQueue::addGyro(SimMicros t, const GyroIncrement& sample, bool 
 }
 
 void LockstepInputQueue::addStarTracker(SimMicros t, const StarTrackerMeasurement& m, bool usable) {
+  if (t <= delivered_until_) return;
   noteSeen(t);
   last_star_ =
       std::max(last_star_, usable ? m.exposure_sim_utime : t - config_.star_tracker_latency_us);
@@ -506,6 +508,7 @@ void LockstepInputQueue::addStarTracker(SimMicros t, const StarTrackerMeasuremen
 
 void LockstepInputQueue::addTruth(SimMicros t, const Quaternion& q_ib, const Vec3& omega_b,
                                   bool usable) {
+  if (t <= delivered_until_) return;
   noteSeen(t);
   last_truth_ = std::max(last_truth_, t);
   Entry e;
@@ -541,6 +544,7 @@ std::vector<std::string> LockstepInputQueue::missingBy(SimMicros t_c) const {
 }
 
 void LockstepInputQueue::deliverUpTo(SimMicros t_c, ControllerCore& core) {
+  delivered_until_ = std::max(delivered_until_, t_c);
   // Merge by sim time; at equal times truth first (it is the source the sensors sampled), then
   // GYRO, then STAR_TRACKER (protocol.md).
   while (true) {

@@ -180,6 +180,9 @@ class LockstepInputQueue {
   ControllerConfig config_;
   SimMicros first_seen_ = -1;
   SimMicros last_gyro_ = -1, last_star_ = -1, last_truth_ = -1;
+  // Newest control instant delivered: an input at or before it arriving later (a restarted
+  // sensor or dynamics replaying its stream) would be applied twice or out of order; dropped.
+  SimMicros delivered_until_ = -1;
   std::multimap<SimMicros, Entry> gyro_, star_, truth_;
 };
 

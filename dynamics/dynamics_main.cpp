@@ -421,6 +421,13 @@ int runMain(int argc, char** argv) {
     return kConfigErrorExitCode;
   }
   if (!options.run_dir.empty()) std::filesystem::create_directories(options.run_dir);
+  // A restart (the launcher passes --instance 1 + restarts) continues from the checkpoint of the
+  // run it replaces instead of starting the simulation over at t = 0 (issue 10 item 1).
+  if (!resume && options.instance > 1 && !options.run_dir.empty() &&
+      std::filesystem::exists(std::filesystem::path(options.run_dir) /
+                              dynamics::kCheckpointFileName)) {
+    resume = true;
+  }
   if (options.lcm_url.empty()) options.lcm_url = scenario_url;
   if (options.prefix.empty()) options.prefix = scenario_prefix;
 
