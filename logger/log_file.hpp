@@ -27,7 +27,9 @@ std::string logPartPath(const std::string& path, int part);
 class LogFileWriter {
  public:
   // split_bytes <= 0: one file. Throws std::runtime_error if the file cannot be created.
-  LogFileWriter(std::string path, std::int64_t split_bytes);
+  // new_segment: keep the parts already there (a restarted logger) and start at the first free
+  // part index, so the earlier recording survives and readers see both, with the gap between.
+  LogFileWriter(std::string path, std::int64_t split_bytes, bool new_segment = false);
   ~LogFileWriter();
   LogFileWriter(const LogFileWriter&) = delete;
   LogFileWriter& operator=(const LogFileWriter&) = delete;
