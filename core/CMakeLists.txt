@@ -21,7 +21,8 @@ target_link_libraries(attsim_message_checks PUBLIC attsim_lcmtypes PRIVATE attsi
 add_library(attsim_node STATIC lcm_node.cpp cli.cpp clock.cpp network_namespace.cpp)
 target_include_directories(attsim_node PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_node
-  PUBLIC attsim_lcmtypes attsim_math spdlog::spdlog CLI11::CLI11 Threads::Threads
+  PUBLIC attsim_lcmtypes attsim_message_checks attsim_math spdlog::spdlog CLI11::CLI11
+         Threads::Threads
   PRIVATE attsim_warnings)
 
 # Scenario loading and validation (no LCM). scenarios/default.yaml is embedded at build time as a

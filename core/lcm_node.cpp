@@ -170,6 +170,12 @@ void LcmNode::handleDatagram(detail::SubscriptionBase& subscription, const lcm::
   const RxInfo& info = pending.info;
   auto& streams = subscription.streams();
   auto& newest = subscription.newestPublisher();
+  if (!pending.invalid_content.empty() &&
+      streams.find({channel, info.publisher_id}) == streams.end()) {
+    countRejected(channel, pending.invalid_content + " (from unknown publisher_id " +
+                               std::to_string(info.publisher_id) + ", not sequenced)");
+    return;
+  }
   auto newest_found = newest.find(channel);
   const bool channel_known = newest_found != newest.end();
   if (options.newest_publisher_only && channel_known) {
@@ -408,7 +414,10 @@ void LcmNode::handleResendRequest(const lcm::ReceiveBuffer& rbuf, const std::str
   // looped over (a request may name any range).
   const std::int64_t kept_first = std::max(first, history.first_seq);
   const std::int64_t kept_last = std::min(last, newest);
-  std::int64_t unavailable = last >= first ? last - first + 1 : 0;
+  // first >= 0, so last - first cannot overflow; its + 1 can (a request up to INT64_MAX).
+  constexpr std::int64_t kMaxCount = std::numeric_limits<std::int64_t>::max();
+  const std::int64_t span = last >= first ? last - first : -1;
+  std::int64_t unavailable = span < 0 ? 0 : (span == kMaxCount ? kMaxCount : span + 1);
   for (std::int64_t seq = kept_first; seq <= kept_last; ++seq) {
     const auto index = static_cast<std::size_t>(seq - history.first_seq);
     const std::vector<std::uint8_t>& bytes = history.payloads[index];
@@ -421,7 +430,9 @@ void LcmNode::handleResendRequest(const lcm::ReceiveBuffer& rbuf, const std::str
     }
   }
   if (unavailable > 0) {
-    counters_.resend_unavailable += unavailable;
+    counters_.resend_unavailable = unavailable > kMaxCount - counters_.resend_unavailable
+                                       ? kMaxCount
+                                       : counters_.resend_unavailable + unavailable;
     std::int64_t suppressed = 0;
     if (rateLimited("unavailable:" + request.channel, &suppressed)) {
       spdlog::warn("{} asked for {} seq {}..{}: {} of them not in history (kept {}..{})",

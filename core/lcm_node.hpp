@@ -38,6 +38,7 @@
 #include "attsim/resend_request_t.hpp"
 #include "core/cli.hpp"
 #include "core/clock.hpp"
+#include "core/message_checks.hpp"
 
 namespace attsim {
 
@@ -126,6 +127,12 @@ namespace detail {
 struct Pending {
   RxInfo info;
   std::function<void(const RxInfo&)> deliver;
+  // firstInvalidField() of the decoded message ("" when it holds finite numbers, consistent
+  // lengths, valid strings). Such a message is sequenced and handed to the handler (which counts
+  // the rejection) only when its (channel, publisher_id) stream already exists: a corrupt or
+  // hostile datagram with an unknown publisher_id must not create a stream, and must not retire
+  // the real publisher's stream as a "restart" (newest_publisher_only).
+  std::string invalid_content;
 };
 
 struct StreamState {
@@ -177,6 +184,17 @@ class TypedSubscription final : public SubscriptionBase {
 
   bool decode(const lcm::ReceiveBuffer& rbuf, const std::string& channel, Pending* out,
               std::string* error) const override {
+    // Before the generated decode: it overflows on some string lengths (message_checks.hpp).
+    if (std::string problem = wireLayoutProblem<Msg>(rbuf.data, static_cast<int>(rbuf.data_size));
+        !problem.empty()) {
+      std::int64_t fingerprint = 0;
+      if (readFingerprint(rbuf.data, static_cast<int>(rbuf.data_size), &fingerprint) &&
+          fingerprint == Msg::getHash()) {
+        *error = problem;
+        return false;
+      }
+      // Another type: let decode() say "fingerprint mismatch" as before.
+    }
     auto msg = std::make_shared<Msg>();
     int status = -1;
     try {
@@ -202,6 +220,7 @@ class TypedSubscription final : public SubscriptionBase {
     out->info.sent_utime = msg->header.utime;
     out->info.publisher_id = msg->header.publisher_id;
     out->info.seq = msg->header.seq;
+    out->invalid_content = firstInvalidField(*msg);
     const Handler* handler = &handler_;
     out->deliver = [handler, msg](const RxInfo& info) { (*handler)(*msg, info); };
     return true;

@@ -19,6 +19,8 @@
 #include <cstdint>
 #include <exception>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "attsim/actuator_command_t.hpp"
@@ -266,6 +268,88 @@ struct DecodeResult {
 
 const char* toString(DecodeStatus status);
 
+// ---------------------------------------------------------------------------------------------
+// Wire layout check, before the generated decode() runs. LCM 1.3.1's generated decode computes
+// `length - 1` in int for every string it reads: a length of INT32_MIN on the wire overflows
+// (undefined behaviour; in practice INT32_MAX, a 2 GiB copy from past the end of the datagram,
+// a crash). Found by fuzz/fuzz_decode. This walks T's wire layout (the field order of
+// visitFields, which is the .lcm order LCM encodes in, after the 8-byte fingerprint) and says
+// what is wrong: a string length outside [1, bytes left], a negative or too large array length,
+// or a payload too short for the fixed fields. "" when decode() may be called.
+namespace detail {
+struct WireWalker {
+  const unsigned char* data = nullptr;
+  int size = 0;
+  int pos = 8;  // after the fingerprint
+  std::string problem;
+  std::vector<std::pair<std::string, std::int64_t>> lengths;  // int8/int32 fields seen, by name
+
+  bool need(std::int64_t bytes, const char* name) {
+    if (!problem.empty()) return false;
+    if (bytes < 0 || bytes > size - pos) {
+      problem = std::string(name) + ": payload too short (truncated or inconsistent lengths)";
+      return false;
+    }
+    return true;
+  }
+  std::int64_t readBig(int bytes) const {
+    std::uint64_t value = 0;
+    for (int i = 0; i < bytes; ++i) value = (value << 8) | data[pos + i];
+    if (bytes == 4) return static_cast<std::int32_t>(static_cast<std::uint32_t>(value));
+    if (bytes == 1) return static_cast<std::int8_t>(static_cast<std::uint8_t>(value));
+    return static_cast<std::int64_t>(value);
+  }
+  void beginStruct(const char*) {}
+  void endStruct() {}
+  template <class X>
+  void value(const char* name, const X&) {
+    if constexpr (std::is_same_v<X, std::string>) {
+      if (!need(4, name)) return;
+      const std::int64_t length = readBig(4);
+      pos += 4;
+      if (length < 1 || length > size - pos) {
+        problem = std::string(name) + ": string length " + std::to_string(length) +
+                  " on the wire (" + std::to_string(size - pos) + " bytes left)";
+        return;
+      }
+      pos += static_cast<int>(length);
+    } else {
+      constexpr int kBytes = static_cast<int>(sizeof(X));
+      if (!need(kBytes, name)) return;
+      if constexpr (std::is_integral_v<X> && sizeof(X) <= 4) {
+        lengths.emplace_back(name, readBig(kBytes));
+      }
+      pos += kBytes;
+    }
+  }
+  void array(const char* name, const double*, int n) {
+    if (need(std::int64_t{8} * n, name)) pos += 8 * n;
+  }
+  void vector(const char* name, const std::vector<double>&, const char* length_name, int) {
+    std::int64_t n = -1;
+    for (const auto& [field, value] : lengths) {
+      if (field == length_name) n = value;
+    }
+    if (problem.empty() && n < 0) {
+      problem = std::string(name) + ": length " + length_name + " = " + std::to_string(n);
+      return;
+    }
+    if (need(8 * n, name)) pos += static_cast<int>(8 * n);
+  }
+};
+}  // namespace detail
+
+template <class T>
+std::string wireLayoutProblem(const void* data, int size) {
+  detail::WireWalker walker;
+  walker.data = static_cast<const unsigned char*>(data);
+  walker.size = size;
+  if (data == nullptr || size < 8) return "buffer shorter than the 8-byte fingerprint";
+  const T layout{};  // only the field order and names are used
+  visitFields(layout, walker);
+  return walker.problem;
+}
+
 // Big-endian 64-bit fingerprint at the start of an encoded LCM message; false if too short.
 bool readFingerprint(const void* data, int size, std::int64_t* fingerprint);
 
@@ -283,6 +367,10 @@ DecodeResult decodeChecked(const void* data, int size, T& out,
   if (fingerprint != T::getHash()) {
     result.status = DecodeStatus::kFingerprintMismatch;
     result.detail = std::string("fingerprint does not match ") + T::getTypeName();
+    return result;
+  }
+  if (std::string problem = wireLayoutProblem<T>(data, size); !problem.empty()) {
+    result.detail = std::move(problem);
     return result;
   }
   T fresh{};  // value-initialised: decode() does not clear vectors for a zero length

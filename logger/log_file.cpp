@@ -2,7 +2,9 @@
 
 #include <sys/stat.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <lcm/lcm-cpp.hpp>
 #include <stdexcept>
 
@@ -26,9 +28,9 @@ std::vector<std::string> logPartPaths(const std::string& path) {
   return parts;
 }
 
-LogFileWriter::LogFileWriter(std::string path, std::int64_t split_bytes, bool new_segment)
+LogFileWriter::LogFileWriter(std::string path, std::int64_t split_bytes)
     : path_(std::move(path)), split_bytes_(split_bytes) {
-  openPart(new_segment ? static_cast<int>(logPartPaths(path_).size()) : 0);
+  openPart(0);
 }
 
 LogFileWriter::~LogFileWriter() {
@@ -62,7 +64,10 @@ void LogFileWriter::write(const std::string& channel, const void* data, std::int
   event.datalen = static_cast<std::int32_t>(size);
   event.data = const_cast<void*>(data);  // LogFile's API is not const-correct; it only reads
   if (file_->writeEvent(&event) != 0) {
-    throw std::runtime_error("write error on event log " + current_path_);
+    // errno from the failed fwrite, e.g. "No space left on device" (the logger reports it).
+    const int error = errno;
+    throw std::runtime_error("write error on event log " + current_path_ + ": " +
+                             std::strerror(error));
   }
   part_bytes_ += event_bytes;
   bytes_written_ += event_bytes;
@@ -71,7 +76,9 @@ void LogFileWriter::write(const std::string& channel, const void* data, std::int
 
 void LogFileWriter::flush() {
   if (file_ && std::fflush(file_->getFilePtr()) != 0) {
-    throw std::runtime_error("flush error on event log " + current_path_);
+    const int error = errno;
+    throw std::runtime_error("flush error on event log " + current_path_ + ": " +
+                             std::strerror(error));
   }
 }
 

@@ -58,11 +58,10 @@ std::string withReceiveBuffer(const std::string& url, double recv_buf_mb) {
 class Recorder {
  public:
   Recorder(attsim::LcmNode& node, const LoggerOptions& options, bool lockstep,
-           const std::string& output, bool new_segment)
+           const std::string& output)
       : node_(node),
         options_(options),
-        writer_(output, static_cast<std::int64_t>(options.split_mb * 1024.0 * 1024.0),
-                new_segment),
+        writer_(output, static_cast<std::int64_t>(options.split_mb * 1024.0 * 1024.0)),
         tracker_(/*owed_from_seq0=*/lockstep) {}
 
   void writeScenarioEvent(const attsim::Scenario& scenario, const std::string& run_id) {
@@ -91,7 +90,13 @@ class Recorder {
   }
 
   void flushAndReport() {
-    writer_.flush();
+    if (!write_failed_) {
+      try {
+        writer_.flush();
+      } catch (const std::exception& error) {
+        onWriteFailure(error.what());
+      }
+    }
     // The heartbeat's seq_gaps: the gaps this tracker found (LcmNode cannot see into the raw
     // subscription). Same meaning as LcmNode's own count: missing when found, resent or not.
     const std::int64_t gaps = tracker_.totalGapsDetected();
@@ -173,11 +178,24 @@ class Recorder {
   }
 
   void close() {
-    writer_.flush();
+    if (!write_failed_) {
+      try {
+        writer_.flush();
+      } catch (const std::exception& error) {
+        onWriteFailure(error.what());
+      }
+    }
     writer_.close();
   }
 
+  bool writeFailed() const { return write_failed_; }
+
   void reportAtExit() const {
+    if (write_failed_) {
+      spdlog::error("the log is incomplete: writing stopped at sim time {:.6f} s ({}); {} events "
+                    "received after that were not written",
+                    attsim::microsToSeconds(failed_at_complete_), failure_, events_dropped_);
+    }
     spdlog::info("wrote {} events, {} bytes in {} part(s) ending {}", writer_.eventsWritten(),
                  writer_.bytesWritten(), writer_.partCount(), writer_.currentPartPath());
     for (const auto& [key, stream] : tracker_.streams()) {
@@ -223,7 +241,16 @@ class Recorder {
       // A resent copy (or a duplicate datagram) of a seq already on disk is not written twice.
       if (verdict == SequenceTracker::Verdict::kDuplicate) return;
     }
-    writer_.write(channel, rbuf.data, rbuf.data_size, rbuf.recv_utime);
+    if (write_failed_) {
+      ++events_dropped_;
+    } else {
+      try {
+        writer_.write(channel, rbuf.data, rbuf.data_size, rbuf.recv_utime);
+      } catch (const std::exception& error) {
+        ++events_dropped_;
+        onWriteFailure(error.what());
+      }
+    }
     const std::int64_t complete = tracker_.completeSimUtime();
     if (complete >= 0 &&
         complete - last_reported_complete_ >= attsim::secondsToMicros(options_.progress_step_s)) {
@@ -251,7 +278,30 @@ class Recorder {
     return channel.rfind(prefix, 0) == 0 ? channel.substr(prefix.size()) : channel;
   }
 
+  // The disk is full (or another write error): the log cannot grow any more. Everything before
+  // the failing event is a valid log (a half-written last event is ignored by every reader), so
+  // the file is closed and left as it is; the logger keeps running, says so in every heartbeat
+  // (STATE_ERROR + note) and keeps publishing LOG_PROGRESS from what it receives, so the
+  // simulation is not held up by flow control for a log that can no longer be written.
+  void onWriteFailure(const std::string& what) {
+    if (write_failed_) return;
+    write_failed_ = true;
+    failure_ = what;
+    failed_at_complete_ = std::max<std::int64_t>(tracker_.completeSimUtime(), 0);
+    writer_.close();
+    spdlog::error("cannot write the log any more: {}; the log ends at sim time {:.6f} s ({} events)"
+                  "; the simulation goes on, the rest is NOT recorded",
+                  what, attsim::microsToSeconds(failed_at_complete_), writer_.eventsWritten());
+    node_.setState(attsim::heartbeat_t::STATE_ERROR, note());
+  }
+
   std::string note() const {
+    if (write_failed_) {
+      return "LOG WRITE FAILED (" + failure_ + "): log ends at sim " +
+             std::to_string(attsim::microsToSeconds(failed_at_complete_)) + " s after " +
+             std::to_string(writer_.eventsWritten()) + " events; " +
+             std::to_string(events_dropped_) + " events not recorded";
+    }
     return "events " + std::to_string(writer_.eventsWritten()) + ", gaps detected " +
            std::to_string(tracker_.totalGapsDetected()) + ", missing " +
            std::to_string(tracker_.totalMissingNow()) + ", lost " +
@@ -264,6 +314,10 @@ class Recorder {
   SequenceTracker tracker_;
   std::map<SequenceTracker::Key, HoleState> holes_;
   std::int64_t last_reported_complete_ = -1;
+  bool write_failed_ = false;            // a write or flush failed (disk full): nothing more is written
+  std::string failure_;                  // its error text
+  std::int64_t failed_at_complete_ = 0;  // [us sim] complete mark when it failed
+  std::int64_t events_dropped_ = 0;      // [-] events received after the failure
   std::int64_t gaps_in_heartbeat_ = 0;  // [-] tracker gaps already added to the node's seq_gaps
   std::int64_t resend_requests_ = 0;
 };
@@ -305,8 +359,7 @@ int main(int argc, char** argv) {
     attsim::NodeConfig config = attsim::nodeConfigFrom(node_options, "attsim-logger");
     config.lcm_url = withReceiveBuffer(attsim::resolveLcmUrl(config.lcm_url), options.recv_buf_mb);
     attsim::LcmNode node(config);
-    // A restart (--instance 1 + restarts) keeps what the previous logger wrote: a new segment.
-    Recorder recorder(node, options, lockstep, options.output, node_options.instance > 1);
+    Recorder recorder(node, options, lockstep, options.output);
     std::string run_id = node_options.run_dir;
     if (const auto slash = run_id.find_last_of('/'); slash != std::string::npos) {
       run_id = run_id.substr(slash + 1);
@@ -321,7 +374,7 @@ int main(int argc, char** argv) {
     node.spin();
     recorder.close();
     recorder.reportAtExit();
-    return 0;
+    return recorder.writeFailed() ? 1 : 0;
   } catch (const attsim::ScenarioError& error) {
     spdlog::error("{}", error.what());
     return attsim::kConfigErrorExitCode;

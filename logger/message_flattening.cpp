@@ -44,6 +44,11 @@ class FlattenVisitor {
 
 template <class T>
 bool flattenAs(const void* data, std::size_t size, FlatMessage* out, std::string* error) {
+  // Before the generated decode: it overflows on some string lengths (core/message_checks.hpp).
+  if (std::string problem = wireLayoutProblem<T>(data, static_cast<int>(size)); !problem.empty()) {
+    *error = "payload is not a whole " + std::string(T::getTypeName()) + ": " + problem;
+    return false;
+  }
   T msg{};  // value-initialised: decode() leaves vectors alone for a zero length
   int used = -1;
   try {

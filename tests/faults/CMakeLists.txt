@@ -3,3 +3,39 @@
 # (hostile input, fuzzing, disk full, soak). Append your own block below; keep each test < 60 s.
 
 # ---- faults-a: process death, lossy bus, across hosts
+
+# ---- faults-b: hostile input, fuzzing, disk full, soak
+# LcmNode against hostile datagrams (memq, no network).
+add_executable(faults_node_gate_tests node_gate_test.cpp)
+target_link_libraries(faults_node_gate_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
+gtest_discover_tests(faults_node_gate_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS faults)
+# Disk full while logging: the logger on a small tmpfs in the test's own mount namespace. The
+# tests drive `attsim run`, which finds the processes next to itself in the build tree.
+foreach(clock lockstep realtime)
+  attsim_add_netns_test(NAME Faults.DiskFullLoggerSaysSoAndRunGoesOn_${clock}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/disk_full_test.sh $<TARGET_FILE:attsim> ${clock}
+    TIMEOUT 120 LABELS faults)
+endforeach()
+
+# libFuzzer targets (fuzz/): a clang project of their own, built here as an ExternalProject into
+# <build>/fuzz (the main build is GCC); each runs for a bounded time in the suite.
+find_program(ATTSIM_CLANGXX NAMES clang++ clang++-14)
+if(ATTSIM_CLANGXX)
+  include(ExternalProject)
+  ExternalProject_Add(attsim_fuzzers
+    SOURCE_DIR ${PROJECT_SOURCE_DIR}/fuzz
+    BINARY_DIR ${CMAKE_BINARY_DIR}/fuzz
+    CMAKE_ARGS -DCMAKE_CXX_COMPILER=${ATTSIM_CLANGXX} -DCMAKE_BUILD_TYPE=RelWithDebInfo
+               -DATTSIM_SOURCE_DIR=${PROJECT_SOURCE_DIR} -DATTSIM_MAIN_BINARY_DIR=${CMAKE_BINARY_DIR}
+    BUILD_ALWAYS ON
+    INSTALL_COMMAND ""
+    DEPENDS attsim_lcmtypes_gen attsim_scenario)
+  foreach(fuzzer fuzz_decode fuzz_handlers fuzz_scenario)
+    add_test(NAME Fuzz.${fuzzer}
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_run_test.sh ${CMAKE_BINARY_DIR}/fuzz/${fuzzer} 10
+              ${CMAKE_BINARY_DIR}/fuzz/artifacts/${fuzzer})
+    set_tests_properties(Fuzz.${fuzzer} PROPERTIES TIMEOUT 120 LABELS "faults;fuzz")
+  endforeach()
+else()
+  message(STATUS "clang++ not found: the libFuzzer targets (fuzz/) are not built or tested")
+endif()

@@ -190,7 +190,8 @@ TEST(LcmQuirks, GeneratedDecodeThrowsOnNegativeWheelCount) {
 
   const DecodeResult outcome = decodeChecked(bytes.data(), static_cast<int>(bytes.size()), decoded);
   EXPECT_EQ(outcome.status, DecodeStatus::kMalformed);
-  EXPECT_NE(outcome.detail.find("decode threw"), std::string::npos) << outcome.detail;
+  // decodeChecked's wire-layout check refuses it before the generated decode runs.
+  EXPECT_NE(outcome.detail.find("num_wheels = -1"), std::string::npos) << outcome.detail;
 }
 
 TEST(LcmQuirks, GeneratedDecodeThrowsOnZeroStringLength) {
