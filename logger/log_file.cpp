@@ -28,9 +28,9 @@ std::vector<std::string> logPartPaths(const std::string& path) {
   return parts;
 }
 
-LogFileWriter::LogFileWriter(std::string path, std::int64_t split_bytes)
+LogFileWriter::LogFileWriter(std::string path, std::int64_t split_bytes, bool new_segment)
     : path_(std::move(path)), split_bytes_(split_bytes) {
-  openPart(0);
+  openPart(new_segment ? static_cast<int>(logPartPaths(path_).size()) : 0);
 }
 
 LogFileWriter::~LogFileWriter() {

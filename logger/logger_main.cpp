@@ -58,10 +58,11 @@ std::string withReceiveBuffer(const std::string& url, double recv_buf_mb) {
 class Recorder {
  public:
   Recorder(attsim::LcmNode& node, const LoggerOptions& options, bool lockstep,
-           const std::string& output)
+           const std::string& output, bool new_segment)
       : node_(node),
         options_(options),
-        writer_(output, static_cast<std::int64_t>(options.split_mb * 1024.0 * 1024.0)),
+        writer_(output, static_cast<std::int64_t>(options.split_mb * 1024.0 * 1024.0),
+                new_segment),
         tracker_(/*owed_from_seq0=*/lockstep) {}
 
   void writeScenarioEvent(const attsim::Scenario& scenario, const std::string& run_id) {
@@ -359,7 +360,8 @@ int main(int argc, char** argv) {
     attsim::NodeConfig config = attsim::nodeConfigFrom(node_options, "attsim-logger");
     config.lcm_url = withReceiveBuffer(attsim::resolveLcmUrl(config.lcm_url), options.recv_buf_mb);
     attsim::LcmNode node(config);
-    Recorder recorder(node, options, lockstep, options.output);
+    // A restart (--instance 1 + restarts) keeps what the previous logger wrote: a new segment.
+    Recorder recorder(node, options, lockstep, options.output, node_options.instance > 1);
     std::string run_id = node_options.run_dir;
     if (const auto slash = run_id.find_last_of('/'); slash != std::string::npos) {
       run_id = run_id.substr(slash + 1);
