@@ -12,7 +12,7 @@ target_link_libraries(attsim PRIVATE CLI11::CLI11 attsim_warnings)
 add_library(attsim_log_commands STATIC log_commands.cpp log_replay.cpp)
 target_include_directories(attsim_log_commands PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_log_commands PUBLIC attsim_log CLI11::CLI11 PkgConfig::LCM
-  PRIVATE attsim_warnings)
+  PRIVATE attsim_node attsim_scenario attsim_warnings)
 target_link_libraries(attsim PRIVATE attsim_log_commands)
 # run / cmd: launcher, supervisor, isolation, summary (owner: launcher)
 target_sources(attsim PRIVATE run_launcher.cpp run_summary.cpp run_isolation.cpp supervisor.cpp)

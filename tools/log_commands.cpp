@@ -99,7 +99,50 @@ void addLogCommands(CLI::App& app, int* exit_code) {
   replay->add_flag("--fast", replay_args->fast, "as fast as possible")->excludes(speed);
   replay->add_option("--from", *replay_from, "first sim time to replay [s]");
   replay->add_option("--to", *replay_to, "last sim time to replay [s]");
-  replay->callback([replay_args, replay_from, replay_to, replay, exit_code] {
+  // attsim replay LOG --verify COMPONENT
+  auto verify_args = std::make_shared<VerifyOptions>();
+  auto* verify =
+      replay->add_option("--verify", verify_args->component,
+                         "instead of replaying: start COMPONENT (controller, gyro, star-tracker) "
+                         "in lockstep on the log's scenario, feed it the logged inputs and "
+                         "compare its outputs with the logged ones; exit 0 identical, "
+                         "1 diverged, 2 could not verify");
+  verify->check(CLI::IsMember({"controller", "gyro", "star-tracker"}));
+  replay
+      ->add_option("--program", verify_args->program,
+                   "--verify: the program to start (default processes.<component>.command "
+                   "of the logged scenario)")
+      ->needs(verify);
+  replay
+      ->add_option("--set", verify_args->sets,
+                   "--verify: override a scenario key of the component: key=value "
+                   "(repeatable)")
+      ->allow_extra_args(false)
+      ->needs(verify);
+  replay
+      ->add_option("--timeout", verify_args->output_timeout_s,
+                   "--verify: longest wait for one output [s of wall time]")
+      ->check(CLI::PositiveNumber)
+      ->needs(verify);
+  replay
+      ->add_option("--component-log-level", verify_args->log_level,
+                   "--verify: --log-level of the component")
+      ->needs(verify);
+  replay->callback([replay_args, replay_from, replay_to, replay, verify, verify_args, exit_code] {
+    if (verify->count() > 0) {
+      try {
+        VerifyOptions options = *verify_args;
+        options.log_path = replay_args->log_path;
+        options.lcm_url = replay_args->lcm_url;
+        const VerifyResult result = verifyComponent(options);
+        std::cout << formatVerifyResult(options, result);
+        *exit_code = result.identical ? 0 : 1;
+      } catch (const std::exception& e) {
+        std::cerr << "attsim replay --verify: " << e.what() << "\n";
+        *exit_code = 2;
+      }
+      return;
+    }
     try {
       ReplayOptions options = *replay_args;
       options.from_sim_s = optionalIf(replay, "--from", *replay_from);

@@ -34,3 +34,17 @@ if(TARGET attsim-dynamics AND TARGET attsim-gyro AND TARGET attsim-star-tracker)
       $<TARGET_FILE:attsim-gyro> $<TARGET_FILE:attsim-star-tracker>
     TIMEOUT 90 LABELS integration logger)
 endif()
+# attsim replay --verify against a real lockstep recording of the five processes.
+if(TARGET attsim-dynamics AND TARGET attsim-gyro AND TARGET attsim-star-tracker
+   AND TARGET attsim-controller)
+  foreach(case
+      LockstepRecordingReproducesIdenticallyForEveryComponent
+      ChangedControllerGainReportsTheFirstDivergence)
+    attsim_add_netns_test(NAME ReplayVerify.${case}
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/replay_verify_test.sh ${case}
+        $<TARGET_FILE:attsim_log_cli> $<TARGET_FILE:attsim-logger>
+        $<TARGET_FILE:attsim-dynamics> $<TARGET_FILE:attsim-gyro>
+        $<TARGET_FILE:attsim-star-tracker> $<TARGET_FILE:attsim-controller>
+      TIMEOUT 120 LABELS integration logger)
+  endforeach()
+endif()
