@@ -17,10 +17,16 @@ target_include_directories(attsim_sensor_messages PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_sensor_messages PUBLIC attsim_sensor_models attsim_lcmtypes
                                              attsim_message_checks PRIVATE attsim_warnings)
 
+# The truth subscription and clock-mode loop both sensor processes run (LCM).
+add_library(attsim_sensor_process STATIC sensor_process.cpp)
+target_include_directories(attsim_sensor_process PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(attsim_sensor_process PUBLIC attsim_node attsim_lcmtypes
+                                            PRIVATE attsim_sensor_messages attsim_warnings)
+
 # The processes: thin LCM adapters (protocol.md) around the samplers above.
 add_executable(attsim-gyro gyro_main.cpp)
-target_link_libraries(attsim-gyro PRIVATE attsim_sensor_messages attsim_sensor_config attsim_node
-                                          attsim_warnings)
+target_link_libraries(attsim-gyro PRIVATE attsim_sensor_messages attsim_sensor_config
+                                          attsim_sensor_process attsim_node attsim_warnings)
 add_executable(attsim-star-tracker star_tracker_main.cpp)
 target_link_libraries(attsim-star-tracker PRIVATE attsim_sensor_messages attsim_sensor_config
-                                                  attsim_node attsim_warnings)
+                                                  attsim_sensor_process attsim_node attsim_warnings)

@@ -12,6 +12,8 @@
 //   "truth stale or not finite").
 // Truth that fails its checks is counted (heartbeat `rejected`), logged rate-limited, never used;
 // an exposure at its instant is published invalid (STATUS_TRUTH_INVALID).
+// The truth subscription and the clock-mode loop are shared with the other sensor
+// (sensors/sensor_process.hpp); this file is the CLI, the configuration and the sampler.
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -30,24 +32,14 @@
 #include "core/scenario.hpp"
 #include "core/sim_time.hpp"
 #include "sensors/sensor_messages.hpp"
+#include "sensors/sensor_process.hpp"
 #include "sensors/sensor_scenario.hpp"
 
 namespace attsim {
 namespace {
 
 constexpr const char* kProcess = "attsim-star-tracker";
-constexpr const char* kTruthChannel = "ATT_TRUTH";
 constexpr const char* kTrackerChannel = "STAR_TRACKER";
-// [-] realtime: truth is stale after this many truth periods of wall time without one (protocol).
-constexpr double kStaleTruthPeriods = 3.0;
-// [s] lockstep: silence on ATT_TRUTH after which the last message may have been lost (a lost LAST
-// message shows no gap), so we ask for anything after it; then every kResendRetryS, slowing to
-// kResendIdleS once the silence is long (a run that is over, or stalled elsewhere).
-constexpr double kResendAfterS = 0.005;
-constexpr double kResendRetryS = 0.020;
-constexpr double kResendIdleS = 1.0;
-constexpr double kStalledAfterS = 1.0;  // [s] lockstep silence reported as STALLED in the heartbeat
-constexpr double kWatchPeriodS = 0.005;  // [s] wall-clock period of the stale/resend watch
 
 struct Config {
   StarTrackerParams tracker;
@@ -110,88 +102,20 @@ int run(const NodeOptions& options) {
   node.setMainOutput(kTrackerChannel, config.tracker.rate_hz);
 
   StarTrackerSampler sampler(config.tracker, config.seed, config.truth, config.sun_direction_i);
-  const double stale_after_s = kStaleTruthPeriods * config.truth.periodSeconds();
-
-  bool have_truth = false;
-  double last_truth_wall_s = 0.0;  // [s] monotonic arrival of the last truth message
-  SimMicros last_truth_sim = 0;    // [us] newest truth instant seen
-  double last_request_s = 0.0;     // [s] monotonic time of the last lockstep resend request
-  bool stalled = false;            // heartbeat says STALLED (lockstep wait or stale truth)
-
   auto publishAll = [&](const std::vector<star_tracker_t>& samples) {
     for (const star_tracker_t& sample : samples) node.publish(kTrackerChannel, sample);
   };
-  auto setRunning = [&] {
-    if (stalled) {
-      stalled = false;
-      if (!lockstep)
-        spdlog::info("ATT_TRUTH is back at sim t = {:.3f} s", microsToSeconds(last_truth_sim));
-      node.setState(heartbeat_t::STATE_RUNNING, std::string(toString(config.clock)));
-    }
+  SensorCallbacks callbacks;
+  callbacks.on_truth = [&](SimMicros t, const attitude_truth_t* truth) {
+    publishAll(sampler.onTruth(t, truth));
   };
+  callbacks.on_stale = [&](SimMicros now_sim) { publishAll(sampler.onStale(now_sim)); };
 
-  SubscribeOptions subscribe;
-  subscribe.delivery = lockstep ? Delivery::InOrder : Delivery::Latest;
-  // Lockstep: every truth message is owed from seq 0 (publisher ids are --instance numbers, not
-  // start times, so "started after us" cannot be told from them).
-  subscribe.owed_from_seq0 = lockstep;
-  subscribe.newest_publisher_only = true;  // a restarted dynamics replaces the old stream
-  node.subscribe<attitude_truth_t>(
-      kTruthChannel,
-      [&](const attitude_truth_t& truth, const RxInfo& info) {
-        const SimMicros t = truth.header.sim_utime;
-        const std::string problem = truthProblem(truth, config.truth);
-        if (!problem.empty()) {
-          node.countRejected(info.channel, problem);
-          // A time that is not a truth instant places nothing: no sample can be attributed to it.
-          if (t < 0 || !config.truth.isInstant(t)) return;
-        }
-        have_truth = true;
-        last_truth_wall_s = monotonicNow();
-        if (t > last_truth_sim) last_truth_sim = t;
-        node.setSimUtime(last_truth_sim);
-        setRunning();
-        publishAll(sampler.onTruth(t, problem.empty() ? &truth : nullptr));
-      },
-      subscribe);
-
-  node.addTimer(kWatchPeriodS, [&] {
-    if (!have_truth) return;
-    const double now_s = monotonicNow();
-    const double silence_s = now_s - last_truth_wall_s;
-    if (lockstep) {
-      const double retry_s = silence_s > kStalledAfterS ? kResendIdleS : kResendRetryS;
-      if (silence_s > kResendAfterS && now_s - last_request_s >= retry_s) {
-        node.requestMissing(kTruthChannel);
-        last_request_s = now_s;
-      }
-      if (silence_s > kStalledAfterS && !stalled) {
-        stalled = true;
-        node.setState(heartbeat_t::STATE_STALLED,
-                      fmt::format("waiting for ATT_TRUTH after sim t = {:.3f} s",
-                                  microsToSeconds(last_truth_sim)));
-      }
-      return;
-    }
-    if (silence_s <= stale_after_s) return;
-    // Realtime: simulation time goes on with the wall clock; the samples due are invalid.
-    const SimMicros now_sim = last_truth_sim + secondsToMicros(silence_s);
-    if (!stalled) {
-      stalled = true;
-      spdlog::warn(
-          "ATT_TRUTH stale: none for {:.3f} s of wall time after sim t = {:.3f} s; "
-          "publishing invalid STAR_TRACKER samples",
-          silence_s, microsToSeconds(last_truth_sim));
-      node.setState(heartbeat_t::STATE_STALLED, "ATT_TRUTH stale");
-    }
-    publishAll(sampler.onStale(now_sim));
-  });
-
-  node.setState(heartbeat_t::STATE_RUNNING, std::string(toString(config.clock)));
   spdlog::info("{} Hz, latency {} us, truth {} Hz, {} clock, seed {}", config.tracker.rate_hz,
                config.tracker.latencyUtime(), 1.0 / config.truth.periodSeconds(),
                toString(config.clock), config.seed);
-  node.spin();
+  runSensorProcess(node, SensorProcessConfig{kTrackerChannel, config.truth, config.clock},
+                   callbacks);
   return 0;
 }
 
