@@ -16,6 +16,16 @@ foreach(clock lockstep realtime)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/disk_full_test.sh $<TARGET_FILE:attsim> ${clock}
     TIMEOUT 120 LABELS faults)
 endforeach()
+# Soak, labelled `soak` (excluded by scripts/test: -LE soak; each takes minutes to an hour):
+# 1 h of simulated time at the default rates, and 24 h with truth and gyro at 20 Hz and the
+# controller at 5 Hz (~47 min wall on the loaded 2-core development machine).
+attsim_add_netns_test(NAME Faults.SoakOneHourLockstep
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/soak_test.sh $<TARGET_FILE:attsim> 3600
+  TIMEOUT 1200 LABELS faults soak)
+attsim_add_netns_test(NAME Faults.Soak24HoursLockstep
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/soak_test.sh $<TARGET_FILE:attsim> 86400 -
+          --set run.truth_rate_hz=20 --set sensors.gyro.rate_hz=20 --set controller.rate_hz=5
+  TIMEOUT 14400 LABELS faults soak)
 
 # libFuzzer targets (fuzz/): a clang project of their own, built here as an ExternalProject into
 # <build>/fuzz (the main build is GCC); each runs for a bounded time in the suite.
