@@ -1,0 +1,202 @@
+// Shared helpers of the faults-a cases (process death, lossy bus): start `attsim run` as a real
+// process tree, watch simulation time on the bus, SIGKILL one component at a chosen sim time,
+// read the run's log (every part) back as decoded truth. Each case runs in its own private
+// network namespace (CTest: scripts/netns-run), so the LCM default URL is private to it.
+#pragma once
+
+#include <dirent.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "attsim/attitude_truth_t.hpp"
+#include "logger/log_file.hpp"
+
+namespace attsim::faults {
+
+namespace fs = std::filesystem;
+
+inline std::string readText(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+inline nlohmann::json readSummary(const fs::path& run_dir) {
+  std::ifstream in(run_dir / "summary.json");
+  return nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+}
+
+#ifdef ATTSIM_BINARY
+// Starts `attsim ARGS...` with stdout/stderr in DIR/attsim.{stdout,stderr}.
+inline pid_t startAttsim(const std::vector<std::string>& args, const fs::path& dir) {
+  std::vector<std::string> all{ATTSIM_BINARY};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& arg : all) argv.push_back(arg.data());
+  argv.push_back(nullptr);
+  const std::string out = (dir / "attsim.stdout").string();
+  const std::string err = (dir / "attsim.stderr").string();
+  std::fflush(nullptr);  // the child's freopen would write our unflushed output a second time
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) {
+      ::_exit(126);
+    }
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+#endif
+
+// Exit code, 128 + signal, or -1 after timeout (the launcher is then killed).
+inline int waitExit(pid_t pid, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    int status = 0;
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  return -1;
+}
+
+// The pid of the live process whose argv[0] ends in "/" + program and whose command line holds
+// run_dir (the launcher passes --run-dir RUN), or -1.
+inline pid_t findProcess(const std::string& program, const std::string& run_dir) {
+  pid_t found = -1;
+  DIR* proc = ::opendir("/proc");
+  if (proc == nullptr) return found;
+  while (const dirent* entry = ::readdir(proc)) {
+    const pid_t pid = static_cast<pid_t>(std::atoi(entry->d_name));
+    if (pid <= 0) continue;
+    std::ifstream in("/proc/" + std::string(entry->d_name) + "/cmdline");
+    std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string argv0 = cmdline.substr(0, cmdline.find('\0'));
+    const std::string suffix = "/" + program;
+    if (argv0.size() >= suffix.size() &&
+        argv0.compare(argv0.size() - suffix.size(), suffix.size(), suffix) == 0 &&
+        cmdline.find(run_dir) != std::string::npos) {
+      found = pid;
+      break;
+    }
+  }
+  ::closedir(proc);
+  return found;
+}
+
+struct TruthRecord {
+  std::int64_t sim_utime = 0;
+  std::int64_t publisher_id = 0;
+  int part = 0;                       // log segment it was read from
+  attitude_truth_t msg;
+  std::vector<std::uint8_t> payload;  // with header utime, seq and publisher_id zeroed
+};
+
+// Payload with header utime, seq and publisher_id zeroed (the deterministic bytes; layout: 8-byte
+// fingerprint, then header_t utime, sim_utime, seq, publisher_id).
+inline std::vector<std::uint8_t> deterministicBytes(const std::uint8_t* data, std::size_t size) {
+  std::vector<std::uint8_t> payload(data, data + size);
+  if (payload.size() < 40) return payload;
+  std::fill(payload.begin() + 8, payload.begin() + 16, std::uint8_t{0});
+  std::fill(payload.begin() + 24, payload.begin() + 40, std::uint8_t{0});
+  return payload;
+}
+
+// Follows ATT_TRUTH on the namespace's bus (LCM's default URL, as `attsim run` uses).
+class SimTimeWatch {
+ public:
+  SimTimeWatch() : thread_([this] { loop(); }) {}
+  ~SimTimeWatch() {
+    stop_ = true;
+    thread_.join();
+  }
+  std::int64_t simUtime() const { return sim_utime_.load(); }
+  // Every truth message heard (a passive listener: a lost datagram is simply absent).
+  std::vector<TruthRecord> heard() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return heard_;
+  }
+  // True once sim time reached t_us (within timeout_s of wall time).
+  bool waitFor(std::int64_t t_us, double timeout_s) const {
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (simUtime() < t_us) {
+      if (std::chrono::steady_clock::now() > deadline) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return true;
+  }
+
+ private:
+  void loop() {
+    lcm::LCM lcm;
+    if (!lcm.good()) return;
+    lcm.subscribeFunction("ATT_TRUTH", &SimTimeWatch::onTruth, this);
+    while (!stop_) lcm.handleTimeout(50);
+  }
+  static void onTruth(const lcm::ReceiveBuffer* rbuf, const std::string&, SimTimeWatch* self) {
+    attitude_truth_t msg;
+    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
+    {
+      TruthRecord r;
+      r.sim_utime = msg.header.sim_utime;
+      r.publisher_id = msg.header.publisher_id;
+      r.msg = msg;
+      r.payload = deterministicBytes(static_cast<const std::uint8_t*>(rbuf->data), rbuf->data_size);
+      std::lock_guard<std::mutex> lock(self->mutex_);
+      self->heard_.push_back(std::move(r));
+    }
+    std::int64_t seen = self->sim_utime_.load();
+    while (msg.header.sim_utime > seen &&
+           !self->sim_utime_.compare_exchange_weak(seen, msg.header.sim_utime)) {
+    }
+  }
+  std::atomic<std::int64_t> sim_utime_{-1};
+  mutable std::mutex mutex_;
+  std::vector<TruthRecord> heard_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// Every ATT_TRUTH event of every part of the log at path, in log order.
+inline std::vector<TruthRecord> readTruth(const fs::path& log_path) {
+  std::vector<TruthRecord> out;
+  logger::LogFileReader reader(log_path.string());
+  logger::LoggedEvent event;
+  while (reader.next(&event)) {
+    if (event.channel != "ATT_TRUTH") continue;
+    TruthRecord r;
+    if (r.msg.decode(event.data.data(), 0, static_cast<int>(event.data.size())) < 0) continue;
+    r.sim_utime = r.msg.header.sim_utime;
+    r.publisher_id = r.msg.header.publisher_id;
+    r.part = event.part;
+    if (event.data.size() < 40) continue;
+    r.payload = deterministicBytes(event.data.data(), event.data.size());
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace attsim::faults

@@ -1,0 +1,258 @@
+// Issue 10 item 1 (+ issue 5 item 4, issue 7 "controller killed with SIGKILL mid-slew"): each
+// process of a real `attsim run` (restart: on-failure) is SIGKILLed mid-run, in lockstep and in
+// realtime; the run must complete, with the launcher restarting the process:
+//   - dynamics: resumes from its checkpoint (lockstep: truth byte-identical to an unkilled run;
+//     realtime: the restarted instance starts at a checkpoint instant with exactly the state the
+//     first instance had there);
+//   - gyro / star tracker (realtime): rejoin, the hold is kept;
+//   - controller (realtime, in hold): no transient of |omega_b| above
+//     controller.detumble.threshold, the hold ends settled;
+//   - logger (realtime): a new log segment (log.lcm.1), the first one kept; `attsim log info`
+//     over both counts the truth lost while no logger ran.
+// Lockstep cases run without the logger (truth heard on the bus): after a restart of a publisher
+// the logger's LOG_PROGRESS holds lockstep to about real time, and a restarted lockstep sensor
+// never hears truth (see the faults-a report); those lockstep cases are not here yet,
+// nor a lockstep controller restart mid-slew (it rebuilds its estimate from replayed history).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/network_namespace.hpp"
+#include "fault_harness.hpp"
+
+namespace attsim::faults {
+namespace {
+
+// [s] wall time a whole `attsim run` may take here (2 loaded cores; lockstep runs ~30x real time).
+constexpr double kRunTimeoutS = 50.0;
+// [s] wall time to wait for sim time to reach the kill instant.
+constexpr double kReachTimeoutS = 30.0;
+// [rad/s] controller.detumble.threshold of the default scenario: the allowed transient (issue 5).
+constexpr double kDetumbleThreshold = 0.002;
+// [deg] settled pointing at the end of a completed slew (issue 5: settled below 0.01°).
+constexpr double kSettledDeg = 0.01;
+constexpr double kPi = 3.14159265358979323846;
+
+// 90° slew about body z starting at 10 s (profile ~38 s long), then hold.
+const char* kSlewScenario = R"(run: {duration: 80.0}
+spacecraft: {initial: {omega_b: [0, 0, 0]}}
+controller:
+  schedule:
+    - {at: 0, verb: hold, q_ib: [0, 0, 0, 1]}
+    - {at: 10, verb: slew, q_ib: [0, 0, 0.70710678118654757, 0.70710678118654757]}
+    - {at: 70, verb: hold, q_ib: [0, 0, 0.70710678118654757, 0.70710678118654757]}
+)";
+constexpr double kSlewTarget[4] = {0.0, 0.0, 0.70710678118654757, 0.70710678118654757};
+
+// Hold at rest (realtime cases): 20 s of wall time.
+const char* kHoldScenario = R"(run: {duration: 20.0, checkpoint_interval: 1.0}
+spacecraft: {initial: {omega_b: [0, 0, 0]}}
+controller:
+  schedule:
+    - {at: 0, verb: hold, q_ib: [0, 0, 0, 1]}
+)";
+constexpr double kHoldTarget[4] = {0.0, 0.0, 0.0, 1.0};
+
+// [deg] angle between the truth attitude and a target.
+double pointingErrorDeg(const attitude_truth_t& truth, const double target[4]) {
+  double dot = 0.0;
+  for (int i = 0; i < 4; ++i) dot += truth.q_ib[i] * target[i];
+  return 2.0 * std::acos(std::min(1.0, std::fabs(dot))) * 180.0 / kPi;
+}
+
+double rateNorm(const attitude_truth_t& truth) {
+  return std::sqrt(truth.omega_b[0] * truth.omega_b[0] + truth.omega_b[1] * truth.omega_b[1] +
+                   truth.omega_b[2] * truth.omega_b[2]);
+}
+
+class ProcessDeath : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    work_ = fs::temp_directory_path() /
+            ("attsim_faults_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    fs::remove_all(work_);
+    fs::create_directories(work_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(work_);
+  }
+
+  fs::path scenario(const char* text) {
+    const fs::path path = work_ / "scenario.yaml";
+    std::ofstream(path) << text;
+    return path;
+  }
+
+  // Runs the scenario to completion; with victim set, SIGKILLs attsim-<victim> once sim time
+  // reaches kill_at_s. Returns the run directory; the run must complete with the expected restarts.
+  fs::path run(const std::string& name, const fs::path& scenario_path, const std::string& clock,
+               const std::string& victim = "", double kill_at_s = 0.0, bool logger = true) {
+    const fs::path run_dir = work_ / name;
+    SimTimeWatch watch;
+    std::vector<std::string> args{"run", scenario_path.string(), "--clock", clock, "--out",
+                                  run_dir.string(), "--progress", "plain"};
+    if (!logger) {
+      args.push_back("--set");
+      args.push_back("processes.logger.enabled=false");
+    }
+    const pid_t launcher = startAttsim(args, work_);
+    if (!victim.empty()) {
+      const bool reached =
+          watch.waitFor(static_cast<std::int64_t>(kill_at_s * 1e6), kReachTimeoutS);
+      EXPECT_TRUE(reached) << "sim time never reached " << kill_at_s << " s";
+      std::string program = "attsim-" + victim;  // scenario key star_tracker: attsim-star-tracker
+      std::replace(program.begin(), program.end(), '_', '-');
+      const pid_t pid = findProcess(program, run_dir.string());
+      EXPECT_GT(pid, 0) << "no attsim-" << victim << " running";
+      if (reached && pid > 0) {
+        killed_at_us_ = watch.simUtime();
+        ::kill(pid, SIGKILL);
+      }
+    }
+    const int code = waitExit(launcher, kRunTimeoutS);
+    heard_ = watch.heard();
+    EXPECT_EQ(code, 0) << readText(work_ / "attsim.stdout") << readText(work_ / "attsim.stderr");
+    nlohmann::json s = readSummary(run_dir);
+    EXPECT_EQ(s.value("status", ""), "complete");
+    EXPECT_EQ(s.value("restarts", -1), victim.empty() ? 0 : 1) << s.dump(1);
+    if (!victim.empty()) {
+      const nlohmann::json& p = s["processes"][victim];
+      EXPECT_EQ(p.value("restarts", -1), 1);
+      if (p.contains("exits") && !p["exits"].empty()) {
+        EXPECT_EQ(p["exits"][0].value("result", ""), "killed by SIGKILL");
+      } else {
+        ADD_FAILURE() << "no exit recorded for " << victim;
+      }
+    }
+    return run_dir;
+  }
+
+  fs::path work_;
+  std::vector<TruthRecord> heard_;  // truth heard on the bus during the last run
+  std::int64_t killed_at_us_ = -1;  // sim time seen on the bus just before the SIGKILL
+};
+
+// ------------------------------------------------------------------------------------ lockstep
+
+// The logger is off here: after a dynamics restart its flow control (LOG_PROGRESS) holds the
+// lockstep run to about real time (see the faults-a report); the truth is taken from the bus.
+TEST_F(ProcessDeath, LockstepDynamicsKilledResumesFromCheckpointWithIdenticalTruth) {
+  const fs::path s = scenario(kSlewScenario);
+  run("reference", s, "lockstep", "", 0.0, /*logger=*/false);
+  std::map<std::int64_t, std::vector<std::uint8_t>> reference;
+  for (const auto& r : heard_) reference[r.sim_utime] = r.payload;
+  const fs::path killed = run("killed", s, "lockstep", "dynamics", 25.0, /*logger=*/false);
+  // A passive listener may miss a datagram under load (nobody re-requests for it): most instants
+  // must have been heard in both runs, and every one heard in both must be byte-identical.
+  constexpr double kMinCoverage = 0.9;
+  std::size_t compared = 0, differing = 0;
+  std::int64_t first_of_second = -1;
+  for (const auto& r : heard_) {
+    if (r.publisher_id == 2 && first_of_second < 0) first_of_second = r.sim_utime;
+    const auto it = reference.find(r.sim_utime);
+    if (it == reference.end()) continue;
+    ++compared;
+    if (it->second != r.payload) ++differing;
+  }
+  std::printf("[ measured ] %zu truth messages compared, %zu differ; restart resumed at %.2f s "
+              "(killed at %.2f s)\n",
+              compared, differing, first_of_second * 1e-6, killed_at_us_ * 1e-6);
+  EXPECT_GT(static_cast<double>(reference.size()), kMinCoverage * 8001);
+  EXPECT_GT(static_cast<double>(compared), kMinCoverage * 8001);
+  EXPECT_EQ(differing, 0U);
+  // The second instance started at the last checkpoint before the kill (run.checkpoint_interval
+  // 10 s), not at t = 0.
+  const std::int64_t checkpoint_us = 10'000'000;
+  EXPECT_EQ(first_of_second % checkpoint_us, 0) << first_of_second;
+  EXPECT_GT(first_of_second, 0);
+  EXPECT_LE(first_of_second, killed_at_us_);
+  EXPECT_GT(first_of_second, killed_at_us_ - 2 * checkpoint_us);
+  EXPECT_NE(readText(killed / "dynamics.log").find("resumed from"), std::string::npos);
+}
+
+// ------------------------------------------------------------------------------------ realtime
+
+TEST_F(ProcessDeath, RealtimeDynamicsKilledResumesFromTheCheckpointState) {
+  const fs::path killed = run("killed", scenario(kHoldScenario), "realtime", "dynamics", 8.0);
+  const auto truth = readTruth(killed / "log.lcm");
+  std::map<std::int64_t, const TruthRecord*> first_instance;
+  const TruthRecord* resumed = nullptr;
+  for (const auto& r : truth) {
+    if (r.publisher_id == truth.front().publisher_id) first_instance.emplace(r.sim_utime, &r);
+    if (r.publisher_id != truth.front().publisher_id && resumed == nullptr) resumed = &r;
+  }
+  ASSERT_NE(resumed, nullptr) << "no truth from a restarted dynamics";
+  const std::int64_t checkpoint_us = 1'000'000;
+  EXPECT_EQ(resumed->sim_utime % checkpoint_us, 0);
+  EXPECT_LE(resumed->sim_utime, killed_at_us_);
+  // Realtime: the last checkpoint is at most one interval (plus the kill's delivery) back.
+  EXPECT_GT(resumed->sim_utime, killed_at_us_ - 2 * checkpoint_us);
+  const auto same = first_instance.find(resumed->sim_utime);
+  ASSERT_NE(same, first_instance.end());
+  EXPECT_EQ(same->second->payload, resumed->payload) << "state at the checkpoint instant differs";
+  EXPECT_EQ(truth.back().sim_utime, 20'000'000);
+  for (const auto& r : truth) EXPECT_LT(rateNorm(r.msg), kDetumbleThreshold) << r.sim_utime;
+}
+
+// The restarted process regains control without a transient above the detumble threshold and
+// the hold ends settled.
+void expectHoldKept(const fs::path& run_dir) {
+  const auto truth = readTruth(run_dir / "log.lcm");
+  ASSERT_FALSE(truth.empty());
+  double max_rate = 0.0;
+  for (const auto& r : truth) max_rate = std::max(max_rate, rateNorm(r.msg));
+  EXPECT_LT(max_rate, kDetumbleThreshold);
+  EXPECT_EQ(truth.back().sim_utime, 20'000'000);
+  EXPECT_LT(pointingErrorDeg(truth.back().msg, kHoldTarget), kSettledDeg);
+  std::printf("[ measured ] max |omega_b| %.3g rad/s, final pointing error %.3g deg\n", max_rate,
+              pointingErrorDeg(truth.back().msg, kHoldTarget));
+}
+
+TEST_F(ProcessDeath, RealtimeControllerKilledInHoldRegainsControlWithoutTransient) {
+  expectHoldKept(run("killed", scenario(kHoldScenario), "realtime", "controller", 8.0));
+}
+
+TEST_F(ProcessDeath, RealtimeGyroKilledRejoins) {
+  expectHoldKept(run("killed", scenario(kHoldScenario), "realtime", "gyro", 8.0));
+}
+
+TEST_F(ProcessDeath, RealtimeStarTrackerKilledRejoins) {
+  expectHoldKept(run("killed", scenario(kHoldScenario), "realtime", "star_tracker", 8.0));
+}
+
+TEST_F(ProcessDeath, RealtimeLoggerKilledStartsANewSegmentAndLogInfoReportsTheGap) {
+  const fs::path killed = run("killed", scenario(kHoldScenario), "realtime", "logger", 8.0);
+  EXPECT_TRUE(fs::exists(killed / "log.lcm.1"));
+  const auto truth = readTruth(killed / "log.lcm");
+  ASSERT_FALSE(truth.empty());
+  // The first segment is kept: it starts at t = 0; the second ends at the end.
+  EXPECT_EQ(truth.front().part, 0);
+  EXPECT_EQ(truth.front().sim_utime, 0);
+  EXPECT_EQ(truth.back().part, 1);
+  // `attsim log info --json` reads both segments and counts the truth lost while no logger ran.
+  const fs::path info = work_ / "info.json";
+  const std::string command = std::string(ATTSIM_BINARY) + " log info --json " +
+                              (killed / "log.lcm").string() + " > " + info.string();
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  const nlohmann::json j = nlohmann::json::parse(readText(info), nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << readText(info);
+  std::printf("[ measured ] log info: %s\n", j.dump().substr(0, 2000).c_str());
+  std::int64_t truth_gaps = -1;
+  if (j.contains("channels")) {
+    for (const auto& c : j["channels"]) {
+      if (c.value("channel", "") == "ATT_TRUTH") truth_gaps = c.value("seq_gaps", -1);
+    }
+  }
+  EXPECT_GT(truth_gaps, 0) << j.dump(1);
+}
+
+}  // namespace
+}  // namespace attsim::faults
+
+int main(int argc, char** argv) {
+  attsim::requirePrivateNetworkNamespaceOrExit("attsim_fault_tests");
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
