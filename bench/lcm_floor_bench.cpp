@@ -136,7 +136,9 @@ int runPing(lcm::LCM& lcm, const Options& o) {
 
 int runSink(lcm::LCM& lcm, const Options& o) {
   Sink s;
-  lcm.subscribe("FLOOD", &Sink::onFlood, &s);
+  // LCM 1.3.1 drops silently beyond a subscription's queue (default 30): a burst must not be
+  // lost there, only where the kernel or the receive thread cannot keep up.
+  lcm.subscribe("FLOOD", &Sink::onFlood, &s)->setQueueCapacity(1000000);
   lcm.subscribe("FLOOD_END", &Sink::onEnd, &s);
   std::printf("{\"ready\": true}\n");
   std::fflush(stdout);
