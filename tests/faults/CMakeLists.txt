@@ -69,3 +69,32 @@ foreach(case
     COMMAND fault_process_death_tests --gtest_filter=ProcessDeath.${case}
     TIMEOUT 90 LABELS faults)
 endforeach()
+# Lossy bus: nft loss in the namespace, duplicates and reordering from a re-sender in the test.
+add_executable(fault_lossy_bus_tests lossy_bus_test.cpp)
+target_link_libraries(fault_lossy_bus_tests PRIVATE attsim_log attsim_node attsim_math
+  attsim_lcmtypes nlohmann_json::nlohmann_json GTest::gtest PkgConfig::LCM Threads::Threads
+  attsim_warnings)
+target_compile_definitions(fault_lossy_bus_tests PRIVATE ATTSIM_BINARY="$<TARGET_FILE:attsim>")
+add_dependencies(fault_lossy_bus_tests attsim attsim-dynamics attsim-gyro attsim-star-tracker
+  attsim-controller attsim-logger)
+foreach(case
+    LockstepTruthUnderFivePercentLossIsByteIdentical
+    RealtimeHoldUnderLossDuplicationAndReorderingStaysWithinTwiceLossFree)
+  attsim_add_netns_test(NAME Faults.LossyBus.${case}
+    COMMAND fault_lossy_bus_tests --gtest_filter=LossyBus.${case}
+    TIMEOUT 120 LABELS faults)
+endforeach()
+# Across hosts: two namespaces joined by a veth pair, processes started directly.
+add_executable(fault_across_hosts_tests across_hosts_test.cpp)
+target_link_libraries(fault_across_hosts_tests PRIVATE attsim_log attsim_node attsim_lcmtypes
+  nlohmann_json::nlohmann_json GTest::gtest PkgConfig::LCM Threads::Threads attsim_warnings)
+target_compile_definitions(fault_across_hosts_tests PRIVATE ATTSIM_BIN_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(fault_across_hosts_tests attsim-dynamics attsim-gyro attsim-star-tracker
+  attsim-controller attsim-logger)
+foreach(case
+    LockstepRunOnTwoHostsGivesTheSingleHostTruth
+    RealtimeLinkDownForTwoSecondsControllerCoastsAndRecovers)
+  attsim_add_netns_test(NAME Faults.AcrossHosts.${case}
+    COMMAND fault_across_hosts_tests --gtest_filter=AcrossHosts.${case}
+    TIMEOUT 90 LABELS faults)
+endforeach()

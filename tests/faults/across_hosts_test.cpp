@@ -1,0 +1,206 @@
+// Issue 10 item 5: two "hosts" = two network namespaces joined by a veth pair, each with its own
+// loopback; LCM multicast with ttl=1 routed over the veth only. Host A runs the dynamics and the
+// sensors, host B the controller and the logger (processes started directly, as on two
+// machines). Lockstep: truth byte-identical to the same processes on one host. Realtime: the
+// link goes down for 2 s mid-run; the controller coasts and recovers, and the outage is found in
+// the log (the run summary cannot say so: see the report of faults-a).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <functional>
+#include <set>
+
+#include "core/network_namespace.hpp"
+#include "fault_harness.hpp"
+
+namespace attsim::faults {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+const char* kUrl = "udpm://239.255.76.67:7667?ttl=1";
+
+const char* kLockstepScenario = R"(run: {duration: 30.0}
+spacecraft: {initial: {omega_b: [0, 0, 0]}}
+controller:
+  schedule:
+    - {at: 0, verb: hold, q_ib: [0, 0, 0, 1]}
+    - {at: 5, verb: slew, q_ib: [0, 0, 0.25881904510252074, 0.96592582628906831]}
+)";
+const char* kRealtimeScenario = R"(run: {duration: 16.0}
+spacecraft: {initial: {omega_b: [0, 0, 0]}}
+controller:
+  schedule:
+    - {at: 0, verb: hold, q_ib: [0, 0, 0, 1]}
+)";
+constexpr double kOutageS = 2.0;   // [s] link down (issue 10)
+constexpr double kOutageAtS = 6.0;  // [s] sim time the link goes down
+// [deg] the hold must be regained: final pointing error below this (star tracker σ ≈ 5″ cross).
+constexpr double kRecoveredDeg = 0.01;
+
+int sh(const std::string& command) { return std::system(command.c_str()); }
+
+// Two namespaces hostA/hostB with a veth pair 10.77.0.1 <-> 10.77.0.2 and the multicast route.
+class TwoHosts {
+ public:
+  TwoHosts() {
+    ok_ = sh("ip netns add attsimA && ip netns add attsimB && "
+             "ip link add vethA type veth peer name vethB && "
+             "ip link set vethA netns attsimA && ip link set vethB netns attsimB && "
+             "ip -n attsimA addr add 10.77.0.1/24 dev vethA && "
+             "ip -n attsimB addr add 10.77.0.2/24 dev vethB && "
+             "ip -n attsimA link set lo up && ip -n attsimB link set lo up && "
+             "ip -n attsimA link set vethA up multicast on && "
+             "ip -n attsimB link set vethB up multicast on && "
+             "ip -n attsimA route add 224.0.0.0/4 dev vethA && "
+             "ip -n attsimB route add 224.0.0.0/4 dev vethB") == 0;
+  }
+  ~TwoHosts() {
+    [[maybe_unused]] int r = sh("ip netns del attsimA 2>/dev/null; ip netns del attsimB 2>/dev/null");
+  }
+  bool ok() const { return ok_; }
+
+ private:
+  bool ok_ = false;
+};
+
+// A child process in a namespace (empty: this one), output to log_path.
+pid_t spawnIn(const std::string& netns, const std::vector<std::string>& args,
+              const fs::path& log_path) {
+  std::vector<std::string> all;
+  if (!netns.empty()) all = {"/usr/sbin/ip", "netns", "exec", netns};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (!std::freopen(log_path.c_str(), "w", stdout) || !std::freopen(log_path.c_str(), "a", stderr))
+      ::_exit(126);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+class AcrossHosts : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    work_ = fs::temp_directory_path() /
+            ("attsim_hosts_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    fs::remove_all(work_);
+    fs::create_directories(work_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(work_);
+  }
+
+  // Starts logger, controller, sensors, then the dynamics (the owner of time) last; waits for the
+  // dynamics to end, gives the logger a moment, stops the rest. host_a / host_b: namespaces ("" =
+  // this namespace, the single-host reference). during(): called while the dynamics runs.
+  fs::path runProcesses(const std::string& name, const char* scenario_text,
+                        const std::string& clock, const std::string& host_a,
+                        const std::string& host_b, const std::string& url,
+                        const std::function<void()>& during = {}) {
+    const fs::path dir = work_ / name;
+    fs::create_directories(dir);
+    std::ofstream(dir / "scenario.yaml") << scenario_text;
+    auto args = [&](const std::string& program) {
+      return std::vector<std::string>{std::string(ATTSIM_BIN_DIR) + "/" + program,
+                                      "--scenario",
+                                      (dir / "scenario.yaml").string(),
+                                      "--clock",
+                                      clock,
+                                      "--run-dir",
+                                      dir.string(),
+                                      "--lcm-url",
+                                      url};
+    };
+    std::vector<pid_t> others;
+    others.push_back(spawnIn(host_b, args("logger/attsim-logger"), dir / "logger.log"));
+    others.push_back(spawnIn(host_b, args("controller/attsim-controller"), dir / "controller.log"));
+    others.push_back(spawnIn(host_a, args("sensors/attsim-gyro"), dir / "gyro.log"));
+    others.push_back(spawnIn(host_a, args("sensors/attsim-star-tracker"), dir / "star_tracker.log"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // everyone subscribed
+    const pid_t dynamics = spawnIn(host_a, args("dynamics/attsim-dynamics"), dir / "dynamics.log");
+    if (during) during();
+    EXPECT_EQ(waitExit(dynamics, 50.0), 0) << readText(dir / "dynamics.log");
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // logger catches up
+    for (pid_t pid : others) ::kill(pid, SIGTERM);
+    for (pid_t pid : others) EXPECT_EQ(waitExit(pid, 10.0), 0);
+    return dir;
+  }
+
+  fs::path work_;
+};
+
+TEST_F(AcrossHosts, LockstepRunOnTwoHostsGivesTheSingleHostTruth) {
+  const fs::path single = runProcesses("single", kLockstepScenario, "lockstep", "", "",
+                                       "udpm://239.255.76.67:7667?ttl=0");
+  TwoHosts hosts;
+  ASSERT_TRUE(hosts.ok());
+  const fs::path split = runProcesses("split", kLockstepScenario, "lockstep", "attsimA", "attsimB", kUrl);
+  std::map<std::int64_t, std::vector<std::uint8_t>> reference;
+  for (const auto& r : readTruth(single / "log.lcm")) reference[r.sim_utime] = r.payload;
+  ASSERT_EQ(reference.size(), 3001U);
+  std::set<std::int64_t> seen;
+  std::size_t differing = 0;
+  for (const auto& r : readTruth(split / "log.lcm")) {
+    seen.insert(r.sim_utime);
+    const auto it = reference.find(r.sim_utime);
+    if (it == reference.end() || it->second != r.payload) ++differing;
+  }
+  EXPECT_EQ(differing, 0U);
+  EXPECT_EQ(seen.size(), reference.size());
+}
+
+TEST_F(AcrossHosts, RealtimeLinkDownForTwoSecondsControllerCoastsAndRecovers) {
+  TwoHosts hosts;
+  ASSERT_TRUE(hosts.ok());
+  const fs::path dir = runProcesses(
+      "split", kRealtimeScenario, "realtime", "attsimA", "attsimB", kUrl, [&] {
+        std::this_thread::sleep_for(std::chrono::duration<double>(kOutageAtS));
+        EXPECT_EQ(sh("ip -n attsimA link set vethA down"), 0);
+        std::this_thread::sleep_for(std::chrono::duration<double>(kOutageS));
+        EXPECT_EQ(sh("ip -n attsimA link set vethA up && "
+                     "ip -n attsimA route replace 224.0.0.0/4 dev vethA"),
+                  0);
+      });
+  // The outage as host B saw it: the longest hole in the logged truth.
+  const auto truth = readTruth(dir / "log.lcm");
+  ASSERT_GT(truth.size(), 500U);
+  std::vector<std::int64_t> times;
+  for (const auto& r : truth) times.push_back(r.sim_utime);
+  std::sort(times.begin(), times.end());
+  std::int64_t longest_gap = 0, gap_end = 0;
+  for (std::size_t i = 1; i < times.size(); ++i) {
+    if (times[i] - times[i - 1] > longest_gap) {
+      longest_gap = times[i] - times[i - 1];
+      gap_end = times[i];
+    }
+  }
+  std::printf("[ measured ] outage seen by host B: %.3f s of truth missing, ending at sim %.3f s\n",
+              longest_gap * 1e-6, gap_end * 1e-6);
+  EXPECT_GT(longest_gap * 1e-6, 0.8 * kOutageS);
+  EXPECT_LT(longest_gap * 1e-6, 2.0 * kOutageS);
+  // The controller said it coasted (stale inputs), and the hold was regained by the end.
+  const std::string controller_log = readText(dir / "controller.log");
+  EXPECT_TRUE(controller_log.find("stale") != std::string::npos) << controller_log;
+  const attitude_truth_t& last = truth.back().msg;
+  const double error_deg = 2.0 * std::acos(std::min(1.0, std::fabs(last.q_ib[3]))) * 180.0 / kPi;
+  std::printf("[ measured ] final pointing error %.4f deg (last logged truth at %.2f s)\n",
+              error_deg, last.header.sim_utime * 1e-6);
+  EXPECT_LT(error_deg, kRecoveredDeg);
+  EXPECT_GT(last.header.sim_utime, static_cast<std::int64_t>((kOutageAtS + kOutageS + 4.0) * 1e6));
+}
+
+}  // namespace
+}  // namespace attsim::faults
+
+int main(int argc, char** argv) {
+  attsim::requirePrivateNetworkNamespaceOrExit("attsim_fault_tests");
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
