@@ -19,3 +19,9 @@ target_link_libraries(attsim_controller_config
 add_executable(attsim-controller controller_main.cpp)
 target_link_libraries(attsim-controller
   PRIVATE attsim_controller_config attsim_node CLI11::CLI11 spdlog::spdlog attsim_warnings)
+
+# The swap example (issue 7 item 3): rate damping + PD on the raw sensors, no filter; same
+# channels, protocol and CLI as attsim-controller.
+add_executable(attsim-simple-controller simple_controller_main.cpp)
+target_link_libraries(attsim-simple-controller
+  PRIVATE attsim_controller_config attsim_node CLI11::CLI11 spdlog::spdlog attsim_warnings)

@@ -38,3 +38,22 @@ target_link_libraries(scenario_examples_tests PRIVATE attsim_in_process attsim_d
 target_compile_definitions(scenario_examples_tests PRIVATE
   ATTSIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
 gtest_discover_tests(scenario_examples_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 LABELS tools)
+# attsim run with the real processes (owner: launcher): swap to attsim-simple-controller, realtime
+# real-time factor, --isolated, bad scenario files. Each case in its own network namespace.
+add_executable(run_modes_tests run_modes_test.cpp)
+target_link_libraries(run_modes_tests
+  PRIVATE attsim_node attsim_math attsim_lcmtypes nlohmann_json::nlohmann_json GTest::gtest
+          PkgConfig::LCM attsim_warnings)
+target_compile_definitions(run_modes_tests PRIVATE ATTSIM_BINARY="$<TARGET_FILE:attsim>")
+add_dependencies(run_modes_tests attsim attsim-dynamics attsim-gyro attsim-star-tracker
+  attsim-controller attsim-simple-controller attsim-logger)
+foreach(case
+    SimpleControllerSwappedInBySetHoldsWithinTrackerSigmaAndMekfDoesBetter
+    SimpleControllerNamedInTheScenarioRunsInRealtime
+    RealtimeRunOfThirtySecondsKeepsTheRealTimeFactorWithinOnePercent
+    IsolatedRunCompletesAndLeavesALogThatLogInfoReads
+    BadScenarioFilesGiveOneClearErrorEach)
+  attsim_add_netns_test(NAME RunModes.${case}
+    COMMAND run_modes_tests --gtest_filter=RunModesTest.${case}
+    TIMEOUT 120 LABELS tools)
+endforeach()
