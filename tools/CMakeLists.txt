@@ -19,6 +19,7 @@ target_sources(attsim PRIVATE run_launcher.cpp run_summary.cpp run_isolation.cpp
 target_link_libraries(attsim PRIVATE attsim_node attsim_scenario attsim_math
   nlohmann_json::nlohmann_json PkgConfig::LCM)
 add_subdirectory(in_process)  # attsim_in_process: the in-process runner library
+target_link_libraries(attsim PRIVATE attsim_in_process_command)  # run --in-process (owner: perf)
 # attsim montecarlo (owner: montecarlo): campaign library over the in-process runner, so tests
 # can drive campaigns without the CLI.
 add_library(attsim_montecarlo STATIC montecarlo.cpp)

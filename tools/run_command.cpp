@@ -14,6 +14,7 @@
 #include "core/quaternion.hpp"
 #include "core/scenario.hpp"
 #include "tools/commands.hpp"
+#include "tools/in_process/in_process_command.hpp"
 #include "tools/run_isolation.hpp"
 #include "tools/run_launcher.hpp"
 
@@ -201,7 +202,31 @@ void addRunCommands(CLI::App& app, int* exit_code) {
                   "wall time [s] each process has to report its first HEARTBEAT");
   run->add_option("--stop-grace", run_options->stop_grace_s,
                   "wall time [s] between SIGTERM and SIGKILL when stopping a process");
-  run->callback([run_options, exit_code] { *exit_code = runSimulation(*run_options); });
+  // --in-process (owner: perf): the same scenario with every model in this one process, no LCM.
+  auto in_process = std::make_shared<bool>(false);
+  run->add_flag("--in-process", *in_process,
+                "run dynamics, sensors and controller in this one process with no LCM (lockstep "
+                "timing, as fast as the CPU allows); with --out DIR writes DIR/summary.json and "
+                "DIR/control.csv, no log.lcm");
+  run->callback([run_options, in_process, exit_code] {
+    if (*in_process) {
+      if (run_options->clock == "realtime" || run_options->isolated) {
+        std::cerr << "attsim run: --in-process has no bus and no wall clock: it cannot be combined "
+                     "with --clock realtime or --isolated"
+                  << std::endl;
+        *exit_code = kConfigErrorExitCode;
+        return;
+      }
+      InProcessCommandOptions o;
+      o.scenario_file = run_options->scenario_file;
+      o.sets = run_options->sets;
+      o.duration_s = run_options->duration_s;
+      o.out_dir = run_options->out_dir;
+      *exit_code = runInProcessCommand(o, std::cout, std::cerr);
+      return;
+    }
+    *exit_code = runSimulation(*run_options);
+  });
 
   CLI::App* cmd = app.add_subcommand(
       "cmd", "command a running simulation (publishes SIM_COMMAND or SIM_CONTROL)");
