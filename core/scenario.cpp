@@ -621,6 +621,7 @@ class Validator {
     if (path == "spacecraft.wheels") return validateWheels(value, schema, path);
     if (path == "controller.schedule") return validateSchedule(value, path);
     if (path == "processes") return validateProcesses(value, schema, path);
+    if (path == "fleet") return validateFleet(value, path);
     if (schema.IsMap()) return validateMap(value, schema, path);
     if (schema.IsScalar()) return validateScalar(value, schema, path);
     if (schema.IsSequence()) return validateList(value, schema, path);
@@ -835,6 +836,52 @@ class Validator {
       }
       validateMap(entry, entry_schema, entry_path);
       entry.SetStyle(YAML::EmitterStyle::Flow);
+    }
+  }
+
+  // Several spacecraft (default.yaml "fleet"): the shape of each item is checked here; the keys
+  // inside `overrides` are checked when `attsim run` lays them over the scenario (their schema is
+  // the whole default, with full paths).
+  void validateFleet(YAML::Node value, const std::string& path) {
+    if (!value.IsSequence()) fail(path, "must be a list of spacecraft, got " + describe(value));
+    std::set<std::string> names;
+    std::set<std::string> prefixes;
+    for (std::size_t i = 0; i < value.size(); ++i) {
+      YAML::Node item = value[i];
+      const std::string item_path = indexPath(path, i);
+      if (!item.IsMap())
+        fail(item_path, "must be a map {name, prefix, overrides}, got " + describe(item));
+      for (const auto& kv : item) {
+        const std::string key = kv.first.Scalar();
+        if (key != "name" && key != "prefix" && key != "overrides")
+          fail(childPath(item_path, key),
+               "is unknown" + didYouMean(key, {"name", "prefix", "overrides"}));
+      }
+      const auto name_node = lookup(item, "name");
+      if (!name_node) fail(childPath(item_path, "name"), "is required");
+      if (!name_node->IsScalar()) fail(childPath(item_path, "name"), "must be a string");
+      const std::string name = name_node->Scalar();
+      const bool valid_name = !name.empty() && std::all_of(name.begin(), name.end(), [](char c) {
+        return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
+      });
+      if (!valid_name)
+        fail(childPath(item_path, "name"), "is not a spacecraft name (use a-z, 0-9, _ and -)");
+      if (!names.insert(name).second) fail(childPath(item_path, "name"), "repeats " + name);
+      // Default prefix: the name in upper case and "_" (sc1 -> SC1_).
+      if (!lookup(item, "prefix")) {
+        std::string prefix;
+        for (char c : name) prefix += c == '-' ? '_' : static_cast<char>(std::toupper(c));
+        item["prefix"] = prefix + "_";
+      }
+      const YAML::Node prefix_node = item["prefix"];
+      if (!prefix_node.IsScalar() || prefix_node.Scalar().empty())
+        fail(childPath(item_path, "prefix"), "must be a non-empty channel prefix");
+      if (!prefixes.insert(prefix_node.Scalar()).second)
+        fail(childPath(item_path, "prefix"), "repeats " + prefix_node.Scalar());
+      if (const auto overrides = lookup(item, "overrides"); overrides && !overrides->IsMap())
+        fail(childPath(item_path, "overrides"),
+             "must be a map of scenario keys, got " + describe(*overrides));
+      if (!lookup(item, "overrides")) item["overrides"] = YAML::Node(YAML::NodeType::Map);
     }
   }
 

@@ -137,3 +137,23 @@ processes:
   star_tracker: {command: [attsim-star-tracker], restart: on-failure, enabled: true, max_restarts: 3}
   controller: {command: [attsim-controller], restart: on-failure, enabled: true, max_restarts: 3}
   logger: {command: [attsim-logger], restart: on-failure, enabled: true, max_restarts: 3}
+
+# Several spacecraft in one run (README "Several spacecraft"). [] = one spacecraft on run.prefix.
+# Each item gets its own copy of every process above except the logger (dynamics, gyro, star
+# tracker, controller, any added entry) on the channel prefix run.prefix + prefix; the ONE logger
+# records every spacecraft's channels, and its flow control holds back every spacecraft's dynamics.
+# Item keys:
+#   name: a-z, 0-9, _ and - (required, unique); processes are NAME.dynamics, ..., and RUN/NAME/
+#         holds that spacecraft's resolved scenario.yaml (with run.prefix and run.seed set), its
+#         process logs, checkpoints and report;
+#   prefix: channel prefix after run.prefix (default: NAME in upper case + "_", e.g. SC1_);
+#   overrides: a map of any scenario keys (the schema of this whole file), laid over this scenario
+#              for this spacecraft only (maps merge key by key, a list replaces whole). Give SI keys
+#              there, not data-sheet alternates; run.duration, run.clock, run.lcm_url and run.prefix
+#              are the run's and may not be overridden.
+# Seeds: spacecraft i (0-based) runs with run.seed + i unless its overrides set run.seed.
+# Example (scenarios/two_spacecraft.yaml):
+#   fleet:
+#     - {name: sc1}
+#     - {name: sc2, overrides: {spacecraft: {initial: {omega_b: [0.02, 0.01, -0.01]}}}}
+fleet: []

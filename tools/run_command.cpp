@@ -181,7 +181,7 @@ void addRunCommands(CLI::App& app, int* exit_code) {
   CLI::App* run = app.add_subcommand(
       "run",
       "run a whole simulation: start every process of the scenario, supervise them, write a run "
-      "directory (scenario.yaml, log.lcm, summary.json, one NAME.log per process)");
+      "directory (scenario.yaml, log.lcm, summary.json, one NAME.log per process, report.html)");
   run->add_option("scenario", run_options->scenario_file,
                   "scenario YAML file (default: the embedded default scenario)")
       ->check(CLI::ExistingFile);
@@ -194,6 +194,11 @@ void addRunCommands(CLI::App& app, int* exit_code) {
       ->allow_extra_args(false);
   run->add_flag("--isolated", run_options->isolated,
                 "run everything in a private network namespace (multicast on loopback)");
+  run->add_flag("--no-report{false}", run_options->report,
+                "do not draw the report (attsim report) at the end of the run");
+  run->add_flag("--spy", run_options->spy,
+                "watch the run with lcm-spy (attsim spy) on its bus, inside its namespace when "
+                "--isolated; stopped at the end of the run");
   run->add_option("--progress", run_options->progress,
                   "progress display: auto (bar on a terminal, plain lines otherwise), tty, plain, "
                   "none")

@@ -15,15 +15,18 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "attsim/attitude_truth_t.hpp"
 #include "attsim/heartbeat_t.hpp"
 #include "attsim/log_progress_t.hpp"
+#include "attsim/resend_request_t.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
 #include "core/network_namespace.hpp"
 #include "core/scenario.hpp"
+#include "tools/report_builder.hpp"
 #include "tools/run_isolation.hpp"
 #include "tools/run_summary.hpp"
 #include "tools/supervisor.hpp"
@@ -48,7 +51,9 @@ constexpr double kTtyProgressPeriodS = 0.2;
 constexpr double kPlainProgressPeriodS = 5.0;
 
 std::atomic<int> g_stop_signal{0};
-void onStopSignal(int signal_number) { g_stop_signal.store(signal_number); }
+void onStopSignal(int signal_number) {
+  g_stop_signal.store(signal_number);
+}
 
 std::string utcTimestamp() {
   const std::time_t now = std::time(nullptr);
@@ -132,8 +137,7 @@ std::vector<ResolvedProcess> resolveProcesses(const Scenario& scenario) {
     process.program = resolveProgram(process.command[0]);
     if (process.program.empty()) {
       throw ScenarioError(scenario.sourceName() + ": " + key + ".command: program '" +
-                          process.command[0] +
-                          "' not found (looked next to attsim, then on PATH)");
+                          process.command[0] + "' not found (looked next to attsim, then on PATH)");
     }
     if (scenario.has(key + ".restart")) {
       try {
@@ -216,34 +220,167 @@ void say(Progress& progress, const std::string& line) {
   std::cout << "attsim run: " << line << std::endl;
 }
 
+// Fleet relay (see runSimulation): raw bytes, so nothing is re-encoded or re-sequenced.
+struct FleetRelay {
+  lcm::LCM* lcm = nullptr;
+  std::vector<std::string> prefixes;  // full channel prefix of every spacecraft
+  static void onLogProgress(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/,
+                            FleetRelay* self) {
+    for (const std::string& prefix : self->prefixes) {
+      self->lcm->publish(prefix + "LOG_PROGRESS", rbuf->data, rbuf->data_size);
+    }
+  }
+  static void onResend(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/,
+                       FleetRelay* self) {
+    resend_request_t request;
+    try {
+      if (request.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
+    } catch (const std::exception&) {
+      return;
+    }
+    // The longest matching prefix owns the channel (SC1_ and SC10_ may both exist).
+    const std::string* owner = nullptr;
+    for (const std::string& prefix : self->prefixes) {
+      if (request.channel.rfind(prefix, 0) == 0 &&
+          (owner == nullptr || prefix.size() > owner->size())) {
+        owner = &prefix;
+      }
+    }
+    if (owner != nullptr) self->lcm->publish(*owner + "RESEND", rbuf->data, rbuf->data_size);
+  }
+};
+
+// One spacecraft of the run: its processes, their scenario file and run directory, its channel
+// prefix. A run without a fleet has one, unnamed, on run.prefix.
+struct Craft {
+  std::string name;        // fleet[].name; "" in a one-spacecraft run
+  std::string rel_prefix;  // fleet[].prefix ("" in a one-spacecraft run)
+  std::string prefix;      // full channel prefix: run.prefix + rel_prefix
+  std::optional<Scenario> scenario;
+  fs::path dir;            // --run-dir of its processes
+  fs::path scenario_path;  // --scenario of its processes
+  std::vector<ResolvedProcess> processes;
+  std::int64_t seed = 0;
+  std::int64_t truth_period_us = 0;
+  std::int64_t sim_utime = -1;  // latest truth instant seen
+  bool has_dynamics = false;
+  std::string key(const std::string& process) const {
+    return name.empty() ? process : name + "." + process;
+  }
+};
+
+// Maps merge key by key, anything else replaces (the rule of a scenario file over the default).
+void mergeOver(YAML::Node base, const YAML::Node& over) {
+  for (const auto& kv : over) {
+    const std::string key = kv.first.Scalar();
+    YAML::Node existing = base[key];
+    if (existing.IsDefined() && existing.IsMap() && kv.second.IsMap()) {
+      mergeOver(existing, kv.second);
+    } else {
+      base[key] = YAML::Clone(kv.second);
+    }
+  }
+}
+
+// The fleet's spacecraft with their resolved scenarios; empty when the scenario has no fleet.
+// Throws ScenarioError naming the fleet item and the key.
+std::vector<Craft> resolveFleet(const Scenario& top) {
+  std::vector<Craft> crafts;
+  const YAML::Node fleet = top.node("fleet");
+  const std::string run_prefix = top.getString("run.prefix");
+  const std::int64_t seed = top.getInt("run.seed");
+  const std::string base_text = top.toYaml();
+  for (std::size_t i = 0; i < fleet.size(); ++i) {
+    Craft craft;
+    craft.name = fleet[i]["name"].as<std::string>();
+    craft.rel_prefix = fleet[i]["prefix"].as<std::string>();
+    craft.prefix = run_prefix + craft.rel_prefix;
+    const std::string where =
+        top.sourceName() + ": fleet[" + std::to_string(i) + "] (" + craft.name + ") overrides";
+    const YAML::Node overrides = fleet[i]["overrides"];
+    if (overrides["run"].IsDefined() && overrides["run"].IsMap()) {
+      for (const char* key : {"duration", "clock", "lcm_url", "prefix"}) {
+        if (overrides["run"][key].IsDefined()) {
+          throw ScenarioError(where + ": key 'run." + key +
+                              "' is the whole run's: set it outside the fleet");
+        }
+      }
+    }
+    YAML::Node root = YAML::Load(base_text);
+    root["fleet"] = YAML::Node(YAML::NodeType::Sequence);
+    // Own deterministic noise per spacecraft; the overrides may still set run.seed.
+    root["run"]["seed"] = seed + static_cast<std::int64_t>(i);
+    mergeOver(root, overrides);
+    root["run"]["prefix"] = craft.prefix;
+    YAML::Emitter out;
+    out << root;
+    craft.scenario.emplace(Scenario::loadText(out.c_str(), where));
+    craft.seed = craft.scenario->getInt("run.seed");
+    crafts.push_back(std::move(craft));
+  }
+  return crafts;
+}
+
+void writeText(const fs::path& path, const std::string& text, bool* ok) {
+  std::ofstream out(path);
+  out << text;
+  if (!out) *ok = false;
+}
+
 }  // namespace
 
 int runSimulation(const RunOptions& options) {
-  // 1. Scenario and processes: every error before anything starts.
+  // 1. Scenario, fleet and processes: every error before anything starts.
   std::vector<std::string> sets = options.sets;
   if (options.duration_s >= 0.0) sets.push_back("run.duration=" + formatDouble(options.duration_s));
   if (!options.clock.empty()) sets.push_back("run.clock=" + options.clock);
   std::optional<Scenario> scenario_holder;
-  std::vector<ResolvedProcess> resolved;
+  std::vector<Craft> crafts;
+  std::optional<ResolvedProcess> logger_process;  // the one logger, shared by every spacecraft
   try {
     scenario_holder.emplace(Scenario::load(options.scenario_file, sets));
-    resolved = resolveProcesses(*scenario_holder);
+    const std::vector<ResolvedProcess> top_processes = resolveProcesses(*scenario_holder);
+    for (const auto& p : top_processes) {
+      if (p.name == kLoggerName) logger_process = p;
+    }
+    crafts = resolveFleet(*scenario_holder);
+    if (crafts.empty()) {
+      Craft single;
+      single.prefix = scenario_holder->getString("run.prefix");
+      single.scenario.emplace(*scenario_holder);
+      single.seed = scenario_holder->getInt("run.seed");
+      crafts.push_back(std::move(single));
+    }
+    for (Craft& craft : crafts) {
+      // A spacecraft's own scenario may swap or disable its processes; its logger entry is not
+      // used (the run has one logger, from the top-level processes).
+      const bool fleet_member = !craft.name.empty();
+      for (auto& p : fleet_member ? resolveProcesses(*craft.scenario) : top_processes) {
+        if (p.name != kLoggerName) craft.processes.push_back(p);
+      }
+      craft.has_dynamics = std::any_of(craft.processes.begin(), craft.processes.end(),
+                                       [](const auto& p) { return p.name == kClockOwner; });
+      craft.truth_period_us = static_cast<std::int64_t>(
+          std::llround(kMicrosPerSecond / craft.scenario->getDouble("run.truth_rate_hz")));
+    }
   } catch (const ScenarioError& e) {
     std::cerr << "attsim run: " << e.what() << std::endl;
     return kConfigErrorExitCode;
   }
   const Scenario& scenario = *scenario_holder;
+  const bool fleet_run = !crafts.front().name.empty();
   const double duration_s = scenario.getDouble("run.duration");
   const std::string clock = scenario.getString("run.clock");
   const std::string prefix = scenario.getString("run.prefix");
-  const double lockstep_timeout_s = scenario.getDouble("run.lockstep_timeout");
+  double lockstep_timeout_s = 0.0;
+  for (const Craft& craft : crafts) {
+    lockstep_timeout_s =
+        std::max(lockstep_timeout_s, craft.scenario->getDouble("run.lockstep_timeout"));
+  }
   const auto duration_us = static_cast<std::int64_t>(std::llround(duration_s * kMicrosPerSecond));
-  const auto truth_period_us = static_cast<std::int64_t>(
-      std::llround(kMicrosPerSecond / scenario.getDouble("run.truth_rate_hz")));
-  const bool has_dynamics = std::any_of(resolved.begin(), resolved.end(),
-                                        [](const auto& p) { return p.name == kClockOwner; });
-  const bool has_logger = std::any_of(resolved.begin(), resolved.end(),
-                                      [](const auto& p) { return p.name == kLoggerName; });
+  const bool has_dynamics =
+      std::any_of(crafts.begin(), crafts.end(), [](const Craft& c) { return c.has_dynamics; });
+  const bool has_logger = logger_process.has_value();
 
   // 2. Isolation, while still single-threaded.
   if (options.isolated) {
@@ -254,9 +391,9 @@ int runSimulation(const RunOptions& options) {
     }
   }
 
-  // 3. Run directory.
-  const fs::path run_dir = fs::absolute(
-      options.out_dir.empty() ? fs::path("runs") / utcTimestamp() : fs::path(options.out_dir));
+  // 3. Run directory (and one per spacecraft of a fleet), resolved scenarios.
+  const fs::path run_dir = fs::absolute(options.out_dir.empty() ? fs::path("runs") / utcTimestamp()
+                                                                : fs::path(options.out_dir));
   std::error_code ec;
   fs::create_directories(run_dir, ec);
   if (ec) {
@@ -264,18 +401,27 @@ int runSimulation(const RunOptions& options) {
     return kRunFailedExitCode;
   }
   const fs::path scenario_path = run_dir / "scenario.yaml";
-  {
-    std::ofstream out(scenario_path);
-    out << scenario.toYaml();
-    if (!out) {
-      std::cerr << "attsim run: cannot write " << scenario_path << std::endl;
-      return kRunFailedExitCode;
+  // attsim cmd --run-dir finds the run (and its namespace, when isolated) through launcher.json.
+  const std::string launcher_json =
+      nlohmann::json{{"pid", ::getpid()}, {"isolated", options.isolated}}.dump() + "\n";
+  bool written = true;
+  writeText(scenario_path, scenario.toYaml(), &written);
+  writeText(run_dir / "launcher.json", launcher_json, &written);
+  for (Craft& craft : crafts) {
+    if (craft.name.empty()) {
+      craft.dir = run_dir;
+      craft.scenario_path = scenario_path;
+      continue;
     }
+    craft.dir = run_dir / craft.name;
+    craft.scenario_path = craft.dir / "scenario.yaml";
+    fs::create_directories(craft.dir, ec);
+    writeText(craft.scenario_path, craft.scenario->toYaml(), &written);
+    writeText(craft.dir / "launcher.json", launcher_json, &written);
   }
-  {
-    // attsim cmd --run-dir finds the run (and its namespace, when isolated) through this.
-    std::ofstream out(run_dir / "launcher.json");
-    out << nlohmann::json{{"pid", ::getpid()}, {"isolated", options.isolated}}.dump() << "\n";
+  if (!written || ec) {
+    std::cerr << "attsim run: cannot write the run directory " << run_dir << std::endl;
+    return kRunFailedExitCode;
   }
 
   ::signal(SIGINT, onStopSignal);
@@ -303,30 +449,60 @@ int runSimulation(const RunOptions& options) {
   const std::string url = node.url();
 
   Supervisor supervisor;
-  for (const auto& process : resolved) {
+  std::map<std::string, std::size_t> dynamics_craft;  // supervisor key of a dynamics -> craft
+  std::vector<std::string> first_wave;                // everything but the dynamics
+  std::vector<std::string> dynamics_keys;
+  std::vector<std::string> craft_others;  // neither dynamics nor logger: stopped in between
+  auto addProcess = [&](const std::string& key, const ResolvedProcess& process,
+                        const fs::path& scenario_file, const fs::path& dir,
+                        const std::string& channel_prefix) {
     ProcessSpec spec;
-    spec.name = process.name;
+    spec.name = key;
     spec.argv = process.command;
     spec.argv[0] = process.program;
-    for (const std::string& arg : {std::string("--scenario"), scenario_path.string(),
-                                   std::string("--clock"), clock, std::string("--run-dir"),
-                                   run_dir.string(), std::string("--lcm-url"), url}) {
+    for (const std::string& arg :
+         {std::string("--scenario"), scenario_file.string(), std::string("--clock"), clock,
+          std::string("--run-dir"), dir.string(), std::string("--lcm-url"), url}) {
       spec.argv.push_back(arg);
     }
-    if (!prefix.empty()) {
+    if (!channel_prefix.empty()) {
       spec.argv.push_back("--prefix");
-      spec.argv.push_back(prefix);
+      spec.argv.push_back(channel_prefix);
     }
     spec.restart = process.restart;
     spec.max_restarts = process.max_restarts;
-    spec.log_path = (run_dir / (process.name + ".log")).string();
+    spec.log_path = (dir / (process.name + ".log")).string();
     supervisor.add(std::move(spec));
+  };
+  if (logger_process) {
+    addProcess(kLoggerName, *logger_process, scenario_path, run_dir, prefix);
+    first_wave.push_back(kLoggerName);
+  }
+  for (std::size_t c = 0; c < crafts.size(); ++c) {
+    const Craft& craft = crafts[c];
+    for (const auto& process : craft.processes) {
+      const std::string key = craft.key(process.name);
+      addProcess(key, process, craft.scenario_path, craft.dir, craft.prefix);
+      if (process.name == kClockOwner) {
+        dynamics_craft[key] = c;
+        dynamics_keys.push_back(key);
+      } else {
+        first_wave.push_back(key);
+        craft_others.push_back(key);
+      }
+    }
   }
 
   std::map<std::string, HeartbeatTally> heartbeats;  // by process key
-  std::map<pid_t, std::string> pid_names;
-  std::int64_t sim_utime = -1;  // latest truth instant seen
   std::int64_t log_complete_utime = -1;
+  // The slowest spacecraft's latest truth instant: the run's simulation time.
+  auto simUtime = [&] {
+    std::int64_t t = INT64_MAX;
+    for (const Craft& craft : crafts) {
+      if (craft.has_dynamics) t = std::min(t, craft.sim_utime);
+    }
+    return t == INT64_MAX ? std::int64_t{-1} : t;
+  };
   // HEARTBEAT is read raw, not through LcmNode's sequencing: in lockstep every process's
   // publisher_id is its --instance (1 for all), so the heartbeats of different processes would
   // share one (channel, publisher_id) stream and be dropped as duplicates. They are told apart
@@ -345,16 +521,37 @@ int runSimulation(const RunOptions& options) {
     }
     tally.jitter_p99_max_us = std::max(tally.jitter_p99_max_us, hb.jitter_p99_us);
     tally.jitter_max_us = std::max(tally.jitter_max_us, hb.jitter_max_us);
-    if (process->spec.name == kClockOwner) sim_utime = std::max(sim_utime, hb.sim_utime);
+    if (const auto it = dynamics_craft.find(process->spec.name); it != dynamics_craft.end()) {
+      Craft& craft = crafts[it->second];
+      craft.sim_utime = std::max(craft.sim_utime, hb.sim_utime);
+    }
   };
-  node.lcm().subscribeFunction(node.channelName("HEARTBEAT"), &HeartbeatSink::onMessage,
-                               &heartbeat_sink);
-  node.subscribe<attitude_truth_t>("ATT_TRUTH", [&](const attitude_truth_t& truth, const RxInfo&) {
-    sim_utime = std::max(sim_utime, truth.header.sim_utime);
-  });
+  std::set<std::string> heartbeat_channels{node.channelName("HEARTBEAT")};
+  for (const Craft& craft : crafts) heartbeat_channels.insert(craft.prefix + "HEARTBEAT");
+  for (const std::string& channel : heartbeat_channels) {
+    node.lcm().subscribeFunction(channel, &HeartbeatSink::onMessage, &heartbeat_sink);
+  }
+  for (Craft& craft : crafts) {
+    Craft* target = &craft;
+    node.subscribe<attitude_truth_t>(
+        craft.rel_prefix + "ATT_TRUTH", [target](const attitude_truth_t& truth, const RxInfo&) {
+          target->sim_utime = std::max(target->sim_utime, truth.header.sim_utime);
+        });
+  }
   node.subscribe<log_progress_t>("LOG_PROGRESS", [&](const log_progress_t& msg, const RxInfo&) {
     log_complete_utime = std::max(log_complete_utime, msg.complete_sim_utime);
   });
+  // A fleet shares one logger on run.prefix while each spacecraft's processes listen on their
+  // own prefix: the launcher hands the logger's LOG_PROGRESS (flow control) to every spacecraft
+  // and each of its RESEND requests to the spacecraft that owns the channel, same bytes.
+  std::vector<std::string> craft_prefixes;
+  for (const Craft& craft : crafts) craft_prefixes.push_back(craft.prefix);
+  FleetRelay relay{&node.lcm(), craft_prefixes};
+  if (fleet_run && has_logger) {
+    node.lcm().subscribeFunction(node.channelName("LOG_PROGRESS"), &FleetRelay::onLogProgress,
+                                 &relay);
+    node.lcm().subscribeFunction(node.channelName("RESEND"), &FleetRelay::onResend, &relay);
+  }
 
   Progress progress(options.progress, duration_s);
   std::vector<nlohmann::json> events;
@@ -365,8 +562,8 @@ int runSimulation(const RunOptions& options) {
   };
   auto handleEvents = [&] {
     for (const auto& event : supervisor.poll()) {
-      std::string text = event.name + " (pid " + std::to_string(event.exit.pid) + ") " +
-                         event.exit.describe();
+      std::string text =
+          event.name + " (pid " + std::to_string(event.exit.pid) + ") " + event.exit.describe();
       if (event.restarted) {
         const ProcessState* p = supervisor.find(event.name);
         text += "; restarted as instance " + std::to_string(p->instance) + " (pid " +
@@ -394,7 +591,6 @@ int runSimulation(const RunOptions& options) {
     }
     return nullptr;
   };
-  std::string states_line;
   auto statesLine = [&] {
     std::string out;
     for (const auto& p : supervisor.processes()) {
@@ -434,21 +630,52 @@ int runSimulation(const RunOptions& options) {
           if (!hasHeartbeat(name)) missing += (missing.empty() ? "" : ", ") + name;
         }
         status = "failed";
-        reason = "no HEARTBEAT within " + formatDouble(options.startup_timeout_s) + " s from " +
-                 missing;
+        reason =
+            "no HEARTBEAT within " + formatDouble(options.startup_timeout_s) + " s from " + missing;
         return false;
       }
       node.spinOnce(0.05);
     }
   };
 
+  std::string crafts_text;
+  if (fleet_run) {
+    crafts_text = ", " + std::to_string(crafts.size()) + " spacecraft:";
+    for (const Craft& craft : crafts) crafts_text += " " + craft.name + " (" + craft.prefix + ")";
+  }
   say(progress, "run directory " + run_dir.string() + " (" + clock + ", " +
                     formatDouble(duration_s) + " s, LCM " + url +
-                    (options.isolated ? ", isolated" : "") + ")");
-  std::vector<std::string> first_wave;
-  for (const auto& p : resolved) {
-    if (p.name != kClockOwner) first_wave.push_back(p.name);
+                    (options.isolated ? ", isolated" : "") + crafts_text + ")");
+
+  // --spy: `attsim spy` (tools/view_commands.cpp) as a child on the run's URL and, being our
+  // child, in its network namespace; its own supervisor, so its end never ends the run.
+  Supervisor spy_supervisor;
+  if (options.spy) {
+    ProcessSpec spec;
+    spec.name = "spy";
+    std::error_code self_ec;
+    const fs::path self = fs::read_symlink("/proc/self/exe", self_ec);
+    spec.argv = {self_ec ? std::string("attsim") : self.string(), "spy", "--lcm-url", url};
+    spec.restart = RestartPolicy::Never;
+    spec.max_restarts = 0;
+    spec.log_path = (run_dir / "spy.log").string();
+    spec.pass_instance = false;
+    spy_supervisor.add(std::move(spec));
+    std::string error;
+    if (spy_supervisor.start("spy", &error)) {
+      record("lcm-spy started (pid " + std::to_string(spy_supervisor.find("spy")->pid) +
+             ", output in " + (run_dir / "spy.log").string() + ")");
+    } else {
+      record("warning: cannot start attsim spy: " + error);
+    }
   }
+  auto pollSpy = [&] {
+    for (const auto& event : spy_supervisor.poll()) {
+      record("warning: lcm-spy (pid " + std::to_string(event.exit.pid) + ") " +
+             event.exit.describe() + " (see " + (run_dir / "spy.log").string() + ")");
+    }
+  };
+
   bool started = true;
   for (const auto& name : first_wave) {
     std::string error;
@@ -461,49 +688,60 @@ int runSimulation(const RunOptions& options) {
   }
   started = started && waitForHeartbeats(first_wave);
   if (started && has_dynamics) {
-    std::string error;
-    if (!supervisor.start(kClockOwner, &error)) {
-      status = "failed";
-      reason = "cannot start dynamics: " + error;
-      started = false;
-    } else {
-      started = waitForHeartbeats({kClockOwner});
+    for (const auto& name : dynamics_keys) {
+      std::string error;
+      if (!supervisor.start(name, &error)) {
+        status = "failed";
+        reason = "cannot start " + name + ": " + error;
+        started = false;
+        break;
+      }
     }
+    started = started && waitForHeartbeats(dynamics_keys);
   }
   if (started) say(progress, "all processes up; simulation running");
 
   // 5. Supervise until the end.
   const double sim_start_wall_s = monotonicNow();
   double last_progress_wall_s = sim_start_wall_s;
-  std::int64_t last_progress_sim = sim_utime;
+  std::int64_t last_progress_sim = simUtime();
   const double stall_limit_s = lockstep_timeout_s + kStallMarginS;
+  std::int64_t truth_period_us = 0;
+  for (const Craft& craft : crafts)
+    truth_period_us = std::max(truth_period_us, craft.truth_period_us);
   auto realTimeFactor = [&] {
     const double wall = monotonicNow() - sim_start_wall_s;
-    return wall > 0 && sim_utime > 0 ? static_cast<double>(sim_utime) / kMicrosPerSecond / wall
-                                     : 0.0;
+    const std::int64_t sim = simUtime();
+    return wall > 0 && sim > 0 ? static_cast<double>(sim) / kMicrosPerSecond / wall : 0.0;
   };
   while (started) {
     node.spinOnce(0.05);
     handleEvents();
+    pollSpy();
     if (const int sig = g_stop_signal.load(); sig != 0) {
       status = "interrupted";
       reason = std::string("SIG") + sigabbrev_np(sig);
       break;
     }
-    if (sim_utime >= duration_us) break;
+    const std::int64_t sim_utime = simUtime();
+    if (has_dynamics && sim_utime >= duration_us) break;
     // A dynamics whose last truth instant falls one period short of the duration (it stops
     // before t = duration) and then waits to be stopped: done once nothing more comes.
-    if (sim_utime >= duration_us - truth_period_us && sim_utime == last_progress_sim &&
+    if (has_dynamics && sim_utime >= duration_us - truth_period_us &&
+        sim_utime == last_progress_sim &&
         monotonicNow() - last_progress_wall_s > kFinalInstantWaitS) {
       break;
     }
-    const ProcessState* dynamics = supervisor.find(kClockOwner);
-    if (dynamics != nullptr && dynamics->finished) break;  // exited 0: its run is over
+    // Every dynamics exited 0: their runs are over.
+    if (has_dynamics && std::all_of(dynamics_keys.begin(), dynamics_keys.end(),
+                                    [&](const auto& k) { return supervisor.find(k)->finished; })) {
+      break;
+    }
     if (const ProcessState* p = anyGaveUp()) {
       status = "failed";
-      reason = p->spec.name + " failed: " +
-               (p->exits.empty() ? std::string("?") : p->exits.back().describe()) + " (see " +
-               p->spec.log_path + ")";
+      reason = p->spec.name +
+               " failed: " + (p->exits.empty() ? std::string("?") : p->exits.back().describe()) +
+               " (see " + p->spec.log_path + ")";
       break;
     }
     if (!has_dynamics && !supervisor.anyRunning()) break;
@@ -521,8 +759,9 @@ int runSimulation(const RunOptions& options) {
   }
   const double sim_end_wall_s = monotonicNow();
   const double rtf = realTimeFactor();
-  progress.update(static_cast<double>(std::max<std::int64_t>(sim_utime, 0)) / kMicrosPerSecond,
-                  rtf, statesLine(), true);
+  const std::int64_t sim_utime = simUtime();
+  progress.update(static_cast<double>(std::max<std::int64_t>(sim_utime, 0)) / kMicrosPerSecond, rtf,
+                  statesLine(), true);
   progress.breakLine();
 
   // 6. Let the logger catch up, then stop: the dynamics first (nothing new is produced), the
@@ -540,16 +779,15 @@ int runSimulation(const RunOptions& options) {
              " s: the log may miss the end");
     }
   }
-  std::vector<std::string> first_to_stop;
-  if (supervisor.find(kClockOwner) != nullptr) first_to_stop.push_back(kClockOwner);
-  supervisor.stop(first_to_stop, options.stop_grace_s);
-  std::vector<std::string> others;
-  for (const auto& p : supervisor.processes()) {
-    if (p.spec.name != kClockOwner && p.spec.name != kLoggerName) others.push_back(p.spec.name);
-  }
-  supervisor.stop(others, options.stop_grace_s);
+  supervisor.stop(dynamics_keys, options.stop_grace_s);
+  supervisor.stop(craft_others, options.stop_grace_s);
   supervisor.stop({kLoggerName}, options.stop_grace_s);
   node.spinOnce(0.0);  // last heartbeats (STOPPING) for the tally
+  if (options.spy) {
+    pollSpy();
+    spy_supervisor.beginStopping();
+    spy_supervisor.stopAll(options.stop_grace_s);
+  }
 
   // 7. Summary.
   nlohmann::json summary;
@@ -614,12 +852,36 @@ int runSimulation(const RunOptions& options) {
   }
   summary["restarts"] = total_restarts;
   const fs::path log_path = run_dir / "log.lcm";
-  if (fs::exists(log_path)) {
+  const bool have_log = fs::exists(log_path);
+  if (have_log) {
     summary["log"] = log_path.string();
     summary["log_summary"] =
-        summarizeLog(log_path.string(), prefix, scheduleSegments(scenario, duration_s));
+        fleet_run ? channelStats(log_path.string())
+                  : summarizeLog(log_path.string(), prefix, scheduleSegments(scenario, duration_s));
   } else {
     summary["log"] = nullptr;
+  }
+  if (fleet_run) {
+    // Per spacecraft: its processes, seed, and pointing/estimation figures from the shared log.
+    nlohmann::json& fleet_json = summary["spacecraft"];
+    fleet_json = nlohmann::json::object();
+    for (const Craft& craft : crafts) {
+      nlohmann::json entry{
+          {"prefix", craft.prefix},
+          {"seed", craft.seed},
+          {"scenario", craft.scenario_path.string()},
+          {"run_dir", craft.dir.string()},
+          {"sim_time_reached_s",
+           static_cast<double>(std::max<std::int64_t>(craft.sim_utime, 0)) / kMicrosPerSecond}};
+      nlohmann::json names = nlohmann::json::array();
+      for (const auto& p : craft.processes) names.push_back(craft.key(p.name));
+      entry["processes"] = names;
+      if (have_log) {
+        entry["log_summary"] = attitudeStats(log_path.string(), craft.prefix,
+                                             scheduleSegments(*craft.scenario, duration_s));
+      }
+      fleet_json[craft.name] = entry;
+    }
   }
   const fs::path summary_path = run_dir / "summary.json";
   {
@@ -634,8 +896,43 @@ int runSimulation(const RunOptions& options) {
        << total_restarts;
   say(progress, line.str());
   say(progress, "scenario " + scenario_path.string());
-  say(progress, "log      " + (fs::exists(log_path) ? log_path.string() : "(none)"));
+  say(progress, "log      " + (have_log ? log_path.string() : "(none)"));
   say(progress, "summary  " + summary_path.string());
+
+  // 8. The report (attsim report), unless --no-report. A failed report is a warning only: the
+  // run itself and its files are what the exit status is about.
+  if (options.report && have_log && status != "interrupted") {
+    std::vector<fs::path> report_dirs;
+    if (!fleet_run) {
+      report_dirs.push_back(run_dir);
+    } else {
+      for (const Craft& craft : crafts) {
+        // The report of a spacecraft reads RUN/NAME/{log.lcm, scenario.yaml, summary.json}:
+        // the shared log through a link, its own scenario (prefix), its slice of the summary.
+        const fs::path link = craft.dir / "log.lcm";
+        fs::remove(link, ec);
+        fs::create_symlink(fs::path("..") / "log.lcm", link, ec);
+        nlohmann::json slice = summary["spacecraft"][craft.name];
+        slice["status"] = status;
+        slice["name"] = craft.name;
+        std::ofstream(craft.dir / "summary.json") << slice.dump(2) << "\n";
+        report_dirs.push_back(craft.dir);
+      }
+    }
+    for (const fs::path& dir : report_dirs) {
+      try {
+        const ReportResult report = buildReport(dir.string());
+        const auto drawn = std::count_if(report.plots.begin(), report.plots.end(),
+                                         [](const ReportPlot& p) { return p.drawn; });
+        say(progress, "report   " + report.html_path + " (" + std::to_string(drawn) + " of " +
+                          std::to_string(report.plots.size()) + " plots)");
+      } catch (const std::exception& e) {
+        say(progress, "warning: no report for " + dir.string() + ": " + e.what() +
+                          " (the run itself is unaffected; retry with `attsim report " +
+                          dir.string() + "`)");
+      }
+    }
+  }
   if (status == "complete") return 0;
   if (status == "interrupted") return kRunInterruptedExitCode;
   return kRunFailedExitCode;

@@ -38,6 +38,8 @@ struct RunOptions {
   std::string progress = "auto";   // auto | tty | plain | none
   double startup_timeout_s = 20.0;  // [s] wall time each process has to send its first heartbeat
   double stop_grace_s = 5.0;        // [s] SIGTERM to SIGKILL
+  bool report = true;               // attsim report RUN (or RUN/NAME per spacecraft) at the end
+  bool spy = false;                 // lcm-spy (attsim spy) on the run's bus while it runs
 };
 
 // Runs the simulation; returns the process exit code.

@@ -3,14 +3,15 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <lcm/lcm-cpp.hpp>
 #include <map>
-#include <set>
+#include <stdexcept>
 
 #include "attsim/attitude_estimate_t.hpp"
 #include "attsim/attitude_reference_t.hpp"
 #include "attsim/attitude_truth_t.hpp"
 #include "core/quaternion.hpp"
+#include "logger/log_file.hpp"
+#include "logger/log_tools.hpp"
 
 namespace attsim::tools {
 
@@ -19,34 +20,15 @@ namespace {
 constexpr double kDegPerRad = 180.0 / M_PI;
 constexpr double kSecondsPerMicro = 1e-6;
 
-std::int64_t readBigEndian64(const std::uint8_t* bytes) {
-  std::uint64_t value = 0;
-  for (int i = 0; i < 8; ++i) value = (value << 8) | bytes[i];
-  return static_cast<std::int64_t>(value);
-}
-
 template <class Msg>
-bool decodeEvent(const lcm::LogEvent& event, Msg* msg) {
+bool decodeEvent(const logger::LoggedEvent& event, Msg* msg) {
   try {
-    return msg->decode(event.data, 0, static_cast<int>(event.datalen)) ==
-           static_cast<int>(event.datalen);
+    const int size = static_cast<int>(event.data.size());
+    return msg->decode(event.data.data(), 0, size) == size;
   } catch (const std::exception&) {
     return false;  // a corrupt length field throws in generated decode
   }
 }
-
-struct StreamSeqs {
-  std::set<std::int64_t> seqs;
-  std::int64_t duplicates = 0;
-};
-
-struct ChannelTally {
-  std::int64_t messages = 0;
-  std::map<std::int64_t, StreamSeqs> by_publisher;
-  std::int64_t first_sim_utime = INT64_MAX;
-  std::int64_t last_sim_utime = INT64_MIN;
-  std::int64_t undecodable = 0;  // shorter than a header
-};
 
 // Angle series against truth at equal sim_utime (both are published on the truth grid).
 struct TimedAngle {
@@ -79,18 +61,6 @@ nlohmann::json segmentStats(const std::vector<TimedAngle>& series, const Schedul
 
 }  // namespace
 
-bool readRawHeader(const void* data, std::size_t size, RawHeader* out) {
-  constexpr std::size_t kFingerprintBytes = 8;
-  constexpr std::size_t kHeaderBytes = 4 * 8;
-  if (size < kFingerprintBytes + kHeaderBytes) return false;
-  const auto* bytes = static_cast<const std::uint8_t*>(data) + kFingerprintBytes;
-  out->utime = readBigEndian64(bytes);
-  out->sim_utime = readBigEndian64(bytes + 8);
-  out->seq = readBigEndian64(bytes + 16);
-  out->publisher_id = readBigEndian64(bytes + 24);
-  return true;
-}
-
 nlohmann::json seriesStats(std::vector<double> values) {
   nlohmann::json stats;
   stats["count"] = values.size();
@@ -113,12 +83,39 @@ nlohmann::json seriesStats(std::vector<double> values) {
   return stats;
 }
 
-nlohmann::json summarizeLog(const std::string& log_path, const std::string& prefix,
-                            const std::vector<ScheduleSegment>& segments) {
-  lcm::LogFile log(log_path, "r");
-  if (!log.good()) return {{"error", "cannot read " + log_path}};
+nlohmann::json channelStats(const std::string& log_path) {
+  logger::LogSummary log;
+  try {
+    log = logger::summarizeLog(log_path);
+  } catch (const std::exception& e) {
+    return {{"error", e.what()}};
+  }
+  nlohmann::json summary;
+  summary["events"] = log.events;
+  nlohmann::json& channel_json = summary["channels"];
+  channel_json = nlohmann::json::object();
+  for (const logger::ChannelSummary& channel : log.channels) {
+    nlohmann::json entry{{"messages", channel.count},
+                         {"publishers", channel.publishers},
+                         {"seq_gaps", channel.seq_gaps},
+                         {"duplicates", channel.duplicates}};
+    if (channel.first_sim_utime >= 0) {
+      entry["first_sim_s"] = static_cast<double>(channel.first_sim_utime) * kSecondsPerMicro;
+      entry["last_sim_s"] = static_cast<double>(channel.last_sim_utime) * kSecondsPerMicro;
+      // Distinct messages per second of simulation time: the rate the schedule asked for,
+      // whatever the clock mode.
+      const double distinct = static_cast<double>(channel.count - channel.duplicates);
+      const double span_s =
+          static_cast<double>(channel.last_sim_utime - channel.first_sim_utime) * kSecondsPerMicro;
+      if (span_s > 0.0 && distinct > 1.0) entry["rate_sim_hz"] = (distinct - 1.0) / span_s;
+    }
+    channel_json[channel.channel] = entry;
+  }
+  return summary;
+}
 
-  std::map<std::string, ChannelTally> channels;
+nlohmann::json attitudeStats(const std::string& log_path, const std::string& prefix,
+                             const std::vector<ScheduleSegment>& segments) {
   using Q4 = std::array<double, 4>;
   std::map<std::int64_t, Q4> truth_by_time;  // sim_utime -> q_ib
   std::vector<std::pair<std::int64_t, Q4>> references;
@@ -127,84 +124,39 @@ nlohmann::json summarizeLog(const std::string& log_path, const std::string& pref
   const std::string truth_channel = prefix + "ATT_TRUTH";
   const std::string reference_channel = prefix + "ATT_REFERENCE";
   const std::string estimate_channel = prefix + "ATT_ESTIMATE";
-  std::int64_t events = 0;
-
-  for (const lcm::LogEvent* event = log.readNextEvent(); event != nullptr;
-       event = log.readNextEvent()) {
-    ++events;
-    ChannelTally& tally = channels[event->channel];
-    ++tally.messages;
-    RawHeader header;
-    if (!readRawHeader(event->data, static_cast<std::size_t>(event->datalen), &header)) {
-      ++tally.undecodable;
-      continue;
-    }
-    StreamSeqs& stream = tally.by_publisher[header.publisher_id];
-    if (!stream.seqs.insert(header.seq).second) ++stream.duplicates;
-    tally.first_sim_utime = std::min(tally.first_sim_utime, header.sim_utime);
-    tally.last_sim_utime = std::max(tally.last_sim_utime, header.sim_utime);
-
-    if (event->channel == truth_channel) {
-      attitude_truth_t truth{};
-      if (decodeEvent(*event, &truth)) {
-        truth_by_time[truth.header.sim_utime] = toQ4(truth.q_ib);
-      }
-    } else if (event->channel == reference_channel) {
-      attitude_reference_t reference{};
-      if (decodeEvent(*event, &reference)) {
-        references.emplace_back(reference.header.sim_utime, toQ4(reference.q_ib));
-      }
-    } else if (event->channel == estimate_channel) {
-      attitude_estimate_t estimate{};
-      if (decodeEvent(*event, &estimate)) {
-        estimates.emplace_back(estimate.header.sim_utime, toQ4(estimate.q_ib));
+  try {
+    logger::LogFileReader reader(log_path);
+    logger::LoggedEvent event;
+    while (reader.next(&event)) {
+      if (event.channel == truth_channel) {
+        attitude_truth_t truth{};
+        if (decodeEvent(event, &truth)) truth_by_time[truth.header.sim_utime] = toQ4(truth.q_ib);
+      } else if (event.channel == reference_channel) {
+        attitude_reference_t reference{};
+        if (decodeEvent(event, &reference)) {
+          references.emplace_back(reference.header.sim_utime, toQ4(reference.q_ib));
+        }
+      } else if (event.channel == estimate_channel) {
+        attitude_estimate_t estimate{};
+        if (decodeEvent(event, &estimate)) {
+          estimates.emplace_back(estimate.header.sim_utime, toQ4(estimate.q_ib));
+        }
       }
     }
+  } catch (const std::exception& e) {
+    return {{"error", e.what()}};
   }
 
   nlohmann::json summary;
-  summary["events"] = events;
-  nlohmann::json& channel_json = summary["channels"];
-  channel_json = nlohmann::json::object();
-  for (const auto& [name, tally] : channels) {
-    std::int64_t gaps = 0;
-    std::int64_t duplicates = 0;
-    for (const auto& [publisher, stream] : tally.by_publisher) {
-      // Everything between the first and the last seq logged should be there.
-      if (!stream.seqs.empty()) {
-        gaps += (*stream.seqs.rbegin() - *stream.seqs.begin() + 1) -
-                static_cast<std::int64_t>(stream.seqs.size());
-      }
-      duplicates += stream.duplicates;
-    }
-    nlohmann::json entry{{"messages", tally.messages},
-                         {"publishers", tally.by_publisher.size()},
-                         {"seq_gaps", gaps},
-                         {"duplicates", duplicates}};
-    if (tally.undecodable > 0) entry["undecodable"] = tally.undecodable;
-    if (tally.last_sim_utime >= tally.first_sim_utime) {
-      const double span_s =
-          static_cast<double>(tally.last_sim_utime - tally.first_sim_utime) * kSecondsPerMicro;
-      entry["first_sim_s"] = static_cast<double>(tally.first_sim_utime) * kSecondsPerMicro;
-      entry["last_sim_s"] = static_cast<double>(tally.last_sim_utime) * kSecondsPerMicro;
-      // Per second of simulation time: the rate the schedule asked for, whatever the clock mode.
-      const double distinct =
-          tally.by_publisher.empty() ? 0.0
-                                     : static_cast<double>(tally.messages - duplicates);
-      if (span_s > 0.0 && distinct > 1.0) entry["rate_sim_hz"] = (distinct - 1.0) / span_s;
-    }
-    channel_json[name] = entry;
-  }
-
   auto againstTruth = [&](const std::vector<std::pair<std::int64_t, Q4>>& series) {
     std::vector<TimedAngle> out;
     for (const auto& [sim_utime, q4] : series) {
       const auto truth = truth_by_time.find(sim_utime);
       const Quaternion q = Quaternion::fromArray(q4.data());
       if (truth == truth_by_time.end() || !q.allFinite() || q.norm() < 0.5) continue;
-      out.push_back({static_cast<double>(sim_utime) * kSecondsPerMicro,
-                     angleBetween(Quaternion::fromArray(truth->second.data()), q.normalized()) *
-                         kDegPerRad});
+      out.push_back(
+          {static_cast<double>(sim_utime) * kSecondsPerMicro,
+           angleBetween(Quaternion::fromArray(truth->second.data()), q.normalized()) * kDegPerRad});
     }
     std::sort(out.begin(), out.end(),
               [](const TimedAngle& a, const TimedAngle& b) { return a.t_s < b.t_s; });
@@ -229,6 +181,14 @@ nlohmann::json summarizeLog(const std::string& log_path, const std::string& pref
                             {"pointing_error_deg", segmentStats(pointing, segment)},
                             {"estimation_error_deg", segmentStats(estimation, segment)}});
   }
+  return summary;
+}
+
+nlohmann::json summarizeLog(const std::string& log_path, const std::string& prefix,
+                            const std::vector<ScheduleSegment>& segments) {
+  nlohmann::json summary = channelStats(log_path);
+  if (summary.contains("error")) return summary;
+  summary.update(attitudeStats(log_path, prefix, segments));
   return summary;
 }
 

@@ -22,23 +22,21 @@ struct ScheduleSegment {
   std::string verb;      // detumble, slew, hold, track, idle
 };
 
-// The header every attsim message starts with, read straight from the encoded bytes: LCM
-// encodes a nested struct without its fingerprint, so after the outer type's 8-byte
-// fingerprint come utime, sim_utime, seq, publisher_id as big-endian int64 for every type.
-struct RawHeader {
-  std::int64_t utime = 0;
-  std::int64_t sim_utime = 0;
-  std::int64_t seq = 0;
-  std::int64_t publisher_id = 0;
-};
-bool readRawHeader(const void* data, std::size_t size, RawHeader* out);
-
-// Summary of log_path. prefix: the run's channel prefix. Returns {"error": ...} when the log
-// cannot be read. Fields: channels{NAME: {messages, publishers, seq_gaps, duplicates,
-// first_sim_s, last_sim_s, rate_hz}}, pointing_error_deg{...}, estimation_error_deg{...},
-// segments[...] (see run_summary.cpp).
+// Summary of log_path (every split part). prefix: the run's channel prefix. Returns {"error": ...}
+// when the log cannot be read. Fields: events, channels{NAME: {messages, publishers, seq_gaps,
+// duplicates, first_sim_s, last_sim_s, rate_sim_hz}} (counted by the logger library,
+// logger/log_tools.hpp), and the attitudeStats() of prefix.
 nlohmann::json summarizeLog(const std::string& log_path, const std::string& prefix,
                             const std::vector<ScheduleSegment>& segments);
+
+// events and channels{...} of log_path as in summarizeLog; {"error": ...} when unreadable.
+nlohmann::json channelStats(const std::string& log_path);
+
+// Pointing error (prefix + ATT_TRUTH vs prefix + ATT_REFERENCE) and estimation error (truth vs
+// prefix + ATT_ESTIMATE) of one spacecraft: pointing_error_deg{...}, estimation_error_deg{...},
+// settle_threshold_deg, segments[...] (see run_summary.cpp). {"error": ...} when unreadable.
+nlohmann::json attitudeStats(const std::string& log_path, const std::string& prefix,
+                             const std::vector<ScheduleSegment>& segments);
 
 // Statistics of a series of values: count, mean, rms, p95, max, final.
 nlohmann::json seriesStats(std::vector<double> values);

@@ -57,3 +57,21 @@ foreach(case
     COMMAND run_modes_tests --gtest_filter=RunModesTest.${case}
     TIMEOUT 120 LABELS tools)
 endforeach()
+# attsim run with several spacecraft, the report at the end, --spy (owner: multicraft).
+add_executable(run_multicraft_tests run_multicraft_test.cpp)
+target_link_libraries(run_multicraft_tests
+  PRIVATE attsim_node nlohmann_json::nlohmann_json GTest::gtest PkgConfig::LCM attsim_warnings)
+target_compile_definitions(run_multicraft_tests PRIVATE
+  ATTSIM_BINARY="$<TARGET_FILE:attsim>"
+  ATTSIM_TWO_SPACECRAFT_SCENARIO="${PROJECT_SOURCE_DIR}/scenarios/two_spacecraft.yaml")
+add_dependencies(run_multicraft_tests attsim attsim-dynamics attsim-gyro attsim-star-tracker
+  attsim-controller attsim-logger attsim_types_jar)
+foreach(case
+    TwoSpacecraftLockstepRunLogsBothAndEachMatchesItsSingleRun
+    BadFleetEntriesFailNamingTheKeyBeforeStartingAnything
+    ReportIsDrawnAtTheEndAndItsFailureIsOnlyAWarning
+    SpyIsUpWhileTheRunRunsAndGoneAfter)
+  attsim_add_netns_test(NAME RunMulticraft.${case}
+    COMMAND run_multicraft_tests --gtest_filter=RunMulticraftTest.${case}
+    TIMEOUT 120 LABELS tools)
+endforeach()
