@@ -15,6 +15,7 @@
 
 #include "attsim/heartbeat_t.hpp"
 #include "attsim/scenario_t.hpp"
+#include "core/message_checks.hpp"
 #include "logger/log_event_format.hpp"
 #include "logger/log_file.hpp"
 #include "logger/message_flattening.hpp"
@@ -79,7 +80,9 @@ LogSummary summarizeLog(const std::string& path) {
     if (!peekAttsimHeader(event.data.data(), event.data.size(), &header)) continue;
     if (header.fingerprint == scenario_t::getHash() && summary.attsim_version.empty()) {
       scenario_t scenario;
-      if (scenario.decode(event.data.data(), 0, static_cast<int>(event.data.size())) > 0) {
+      // decodeChecked: a log may hold corrupt or hostile payloads; the generated decode throws
+      // on some (a zero string length) and overflows on others (core/message_checks.hpp).
+      if (decodeChecked(event.data.data(), static_cast<int>(event.data.size()), scenario).ok()) {
         summary.attsim_version = scenario.attsim_version;
       }
     }
@@ -99,7 +102,7 @@ LogSummary summarizeLog(const std::string& path) {
       tracker.observe(event.channel, header.publisher_id, header.seq, header.sim_utime, true);
     } else if (header.fingerprint == heartbeat_t::getHash()) {
       heartbeat_t heartbeat;
-      if (heartbeat.decode(event.data.data(), 0, static_cast<int>(event.data.size())) > 0) {
+      if (decodeChecked(event.data.data(), static_cast<int>(event.data.size()), heartbeat).ok()) {
         heartbeat_streams[{event.channel, heartbeat.process}].observe(
             event.channel, header.publisher_id, header.seq, header.sim_utime, false);
       }
