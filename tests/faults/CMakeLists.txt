@@ -9,6 +9,14 @@
 add_executable(faults_node_gate_tests node_gate_test.cpp)
 target_link_libraries(faults_node_gate_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
 gtest_discover_tests(faults_node_gate_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS faults)
+# Hostile input: a flooder on every channel during a realtime `attsim run` of every process.
+add_executable(attsim-test-hostile-flooder hostile_flooder_main.cpp)
+target_link_libraries(attsim-test-hostile-flooder
+  PRIVATE attsim_node attsim_message_checks attsim_math CLI11::CLI11 PkgConfig::LCM attsim_warnings)
+attsim_add_netns_test(NAME Faults.HostileInputIsCountedAndNeverApplied
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hostile_input_test.sh $<TARGET_FILE:attsim>
+          $<TARGET_FILE:attsim-test-hostile-flooder>
+  TIMEOUT 120 LABELS faults)
 # Disk full while logging: the logger on a small tmpfs in the test's own mount namespace. The
 # tests drive `attsim run`, which finds the processes next to itself in the build tree.
 foreach(clock lockstep realtime)

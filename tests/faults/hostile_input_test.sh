@@ -1,0 +1,79 @@
+#!/bin/bash
+# Hostile input (issue 10 item 3). Run inside scripts/netns-run.
+#
+#   hostile_input_test.sh ATTSIM FLOODER
+#
+# A realtime `attsim run` of the default scenario with every process (dynamics, gyro, star
+# tracker, controller, logger) while attsim-test-hostile-flooder sends 600 hostile datagrams per
+# second for 12 s on every channel (random bytes, truncated, trailing bytes, wrong array and
+# string lengths, NaN/Inf, huge values, resend storms). Checks:
+#  - every process counted what it was sent in its heartbeat (decode_errors / rejected; the
+#    flooder checks this and prints one line per process);
+#  - no process crashed or was restarted, and the run completed;
+#  - the state stayed finite: every ATT_TRUTH and ATT_ESTIMATE of the real publishers in the log
+#    has only finite numbers (the log also holds the hostile datagrams, recorded raw).
+set -euo pipefail
+
+attsim=$1
+flooder=$2
+duration=25
+
+# No plots (older attsim builds have no --no-report).
+no_report=()
+if "$attsim" run --help | grep -q -- --no-report; then no_report=(--no-report); fi
+work=$(mktemp -d /tmp/attsim-hostile.XXXXXX)
+trap 'rm -rf "$work"' EXIT
+run="$work/run"
+fail() {
+  echo "hostile input: FAIL: $*" >&2
+  for f in "$run"/*.log; do
+    echo "---- $f" >&2
+    tail -8 "$f" >&2
+  done
+  tail -20 "$work/launcher.out" >&2
+  exit 1
+}
+
+"$attsim" run --clock realtime --duration "$duration" --out "$run" "${no_report[@]}" \
+  >"$work/launcher.out" 2>&1 &
+launcher=$!
+flood_status=0
+"$flooder" --flood 12 --rate 600 --seed 11 || flood_status=$?
+status=0
+wait "$launcher" || status=$?
+echo "hostile input: attsim run exit $status, flooder exit $flood_status"
+tail -3 "$work/launcher.out"
+[[ $flood_status -eq 0 ]] || fail "a process did not count the hostile datagrams it was sent"
+[[ $status -eq 0 ]] || fail "attsim run exit $status"
+jq -e '.status == "complete"' "$run/summary.json" >/dev/null || fail "summary status not complete"
+restarts=$(jq '[.. | objects | select(has("restarts")) | .restarts | numbers] | add // 0' "$run/summary.json")
+[[ "$restarts" == "0" ]] || fail "$restarts restarts"
+for f in "$run"/*.log; do
+  if grep -qiE "segmentation|core dumped|terminate called|AddressSanitizer|std::bad_alloc" "$f"; then
+    fail "crash signs in $f"
+  fi
+done
+
+"$attsim" log info "$run/log.lcm" >"$work/info.txt" || fail "attsim log info failed on the log"
+"$attsim" export "$run/log.lcm" --csv "$work/csv" --channels 'ATT_TRUTH|ATT_ESTIMATE' \
+  >"$work/export.txt" 2>&1 || fail "attsim export failed on the log"
+for channel in ATT_TRUTH ATT_ESTIMATE; do
+  csv="$work/csv/$channel.csv"
+  [[ -f "$csv" ]] || fail "no $channel in the log"
+  # The real publisher is the one with the most rows; hostile rows come from many random ids.
+  awk -F, -v channel="$channel" '
+    NR == 1 { for (i = 1; i <= NF; i++) if ($i == "header.publisher_id") col = i; next }
+    { rows[$col]++; line[NR] = $0; pub[NR] = $col }
+    END {
+      best = ""; for (p in rows) if (best == "" || rows[p] > rows[best]) best = p
+      bad = 0; n = 0
+      for (r in line) {
+        if (pub[r] != best) continue
+        n++
+        if (tolower(line[r]) ~ /nan|inf/) bad++
+      }
+      printf "hostile input: %s: %d rows from publisher %s (%d other rows), %d not finite\n", channel, n, best, NR - 1 - n, bad
+      exit !(bad == 0 && n > 0)
+    }' "$csv" || fail "non-finite $channel from the real publisher"
+done
+echo "hostile input: PASS"
