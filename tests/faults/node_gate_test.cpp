@@ -103,7 +103,10 @@ TEST_P(NodeGate, NonFiniteMessageFromTheFollowedPublisherStillReachesTheHandler)
 }
 
 INSTANTIATE_TEST_SUITE_P(Delivery, NodeGate,
-                         ::testing::Values(Delivery::Latest, Delivery::InOrder));
+                         ::testing::Values(Delivery::Latest, Delivery::InOrder),
+                         [](const ::testing::TestParamInfo<Delivery>& info) {
+                           return info.param == Delivery::Latest ? "Latest" : "InOrder";
+                         });
 
 TEST(NodeGateResend, RequestUpToInt64MaxIsServedAndItsCountSaturates) {
   NodeConfig config = memqConfig();
