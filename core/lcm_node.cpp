@@ -218,7 +218,13 @@ void LcmNode::handleDatagram(detail::SubscriptionBase& subscription, const lcm::
   }
   detail::StreamState& stream = found->second;
 
-  if (info.seq > stream.highest_seen + 1) counters_.seq_gaps += info.seq - stream.highest_seen - 1;
+  if (info.seq > stream.highest_seen + 1) {
+    // Saturating: a hostile seq (up to INT64_MAX) from a new publisher_id must not overflow the
+    // counter (found by the hostile-input test: heartbeats carried negative seq_gaps).
+    constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+    const std::int64_t missing = info.seq - (stream.highest_seen + 1);  // highest_seen >= -1
+    counters_.seq_gaps = missing > kMax - counters_.seq_gaps ? kMax : counters_.seq_gaps + missing;
+  }
   stream.highest_seen = std::max(stream.highest_seen, info.seq);
 
   if (info.seq < stream.next_seq || stream.held.count(info.seq) != 0) {

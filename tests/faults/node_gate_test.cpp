@@ -102,6 +102,26 @@ TEST_P(NodeGate, NonFiniteMessageFromTheFollowedPublisherStillReachesTheHandler)
   EXPECT_EQ(node.counters().rejected, 0);  // the handler judges (and counts) it
 }
 
+TEST(NodeGateCounters, HostileSeqNumbersFromNewPublishersDoNotOverflowSeqGaps) {
+  LcmNode node(memqConfig());
+  int handled = 0;
+  node.subscribe<gyro_t>("GYRO", [&](const gyro_t&, const RxInfo&) { ++handled; });
+  // Publisher ids after the subscription (a "restart": owed from seq 0), seq near INT64_MAX.
+  const std::int64_t now = wallUtimeNow() + 1'000'000;
+  for (int i = 0; i < 3; ++i) {
+    gyro_t gyro{};
+    gyro.header.utime = wallUtimeNow();
+    gyro.header.seq = std::numeric_limits<std::int64_t>::max() - i;
+    gyro.header.publisher_id = now + i;
+    gyro.interval_s = 0.01;
+    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(gyro.getEncodedSize()));
+    gyro.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    publishRaw(node, "GYRO", bytes);
+  }
+  ASSERT_TRUE(node.spinUntil([&] { return handled == 3; }, kDeliveryTimeoutS));
+  EXPECT_EQ(node.counters().seq_gaps, std::numeric_limits<std::int64_t>::max());
+}
+
 INSTANTIATE_TEST_SUITE_P(Delivery, NodeGate,
                          ::testing::Values(Delivery::Latest, Delivery::InOrder),
                          [](const ::testing::TestParamInfo<Delivery>& info) {
