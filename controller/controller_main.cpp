@@ -13,6 +13,7 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdlib>
 #include <string>
 
@@ -78,8 +79,17 @@ int main(int argc, char** argv) {
 
   attsim::SubscribeOptions input_options;
   input_options.delivery = lockstep ? attsim::Delivery::InOrder : attsim::Delivery::Latest;
-  input_options.owed_from_seq0 = lockstep;
+  // A restart (--instance > 1, lockstep ids are instance numbers) joins a running simulation
+  // whose early inputs are gone from the publishers' histories: it starts at the first of each
+  // it hears (the oldest resent); a first start is owed everything from seq 0.
+  input_options.owed_from_seq0 = lockstep && node.publisherId() <= 1;
   input_options.newest_publisher_only = true;
+  // Lockstep: a lost input is re-requested until run.lockstep_timeout ends the run, never given
+  // up after the node's default 10 requests (that made a 20 % loss run differ).
+  if (lockstep) {
+    input_options.resend_max_attempts = static_cast<int>(
+        std::ceil(lockstep_timeout_s / input_options.resend_retry_s)) + 1;
+  }
 
   // realtime: the newest simulation time any input has reached.
   attsim::SimMicros latest_input_utime = -1;

@@ -15,6 +15,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -72,7 +73,16 @@ class DynamicsProcess {
     command_options.newest_publisher_only = true;  // a restarted controller replaces the old one
     if (mode_ == ClockMode::Lockstep) {
       command_options.delivery = Delivery::InOrder;
-      command_options.owed_from_seq0 = true;  // ids are --instance numbers, not start times
+      // Ids are --instance numbers, not start times. A restart (> 1) resumes a running
+      // simulation whose early commands are gone from the controller's history: it starts at
+      // the first command it hears (the oldest resent) instead of waiting on that gap.
+      command_options.owed_from_seq0 = node_.publisherId() <= 1;
+      // A lost command is re-requested until run.lockstep_timeout ends the run, never given up
+      // after the node's default 10 requests.
+      command_options.resend_max_attempts = static_cast<int>(std::ceil(
+                                                params_.lockstep_timeout_s /
+                                                command_options.resend_retry_s)) +
+                                            1;
     }
     node_.subscribe<actuator_command_t>(
         kCommandChannel,

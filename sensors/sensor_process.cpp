@@ -2,6 +2,10 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <limits>
+#include <vector>
+
 #include "attsim/heartbeat_t.hpp"
 #include "sensors/sensor_messages.hpp"
 
@@ -19,6 +23,18 @@ constexpr double kResendRetryS = 0.020;
 constexpr double kResendIdleS = 1.0;
 constexpr double kStalledAfterS = 1.0;  // [s] lockstep silence reported as STALLED in the heartbeat
 constexpr double kWatchPeriodS = 0.005;  // [s] wall-clock period of the stale/resend watch
+// [s] lockstep: with no truth yet, ask the dynamics for its history this long after start and
+// then at this period. A sensor started into a stalled run (a restart: the dynamics waits for the
+// controller, which waits for this sensor) would otherwise never hear truth.
+constexpr double kNoTruthRequestS = 1.0;
+// A restarted lockstep sensor hears the dynamics' whole truth history (seconds of it) in one
+// burst. Sampling all of it would publish a burst of old samples larger than this sensor's own
+// resend history, which the controller (owed them in order) could then not recover. So it holds
+// the truth until the bus has been quiet this long (the run is stalled waiting for it) ...
+constexpr double kRestartSettleS = 0.2;  // [s]
+// ... and samples only the newest kRestartWindowUs of it: more than one control period plus
+// the star tracker's exposure period and latency, which is what the controller can still need.
+constexpr SimMicros kRestartWindowUs = 2'000'000;  // [us]
 
 }  // namespace
 
@@ -32,6 +48,13 @@ void runSensorProcess(LcmNode& node, const SensorProcessConfig& config,
   SimMicros last_truth_sim = 0;    // [us] newest truth instant seen
   double last_request_s = 0.0;     // [s] monotonic time of the last lockstep resend request
   bool stalled = false;            // heartbeat says STALLED (lockstep wait or stale truth)
+  // Restart (lockstep): truth held until the history burst is over (kRestartSettleS).
+  struct HeldTruth {
+    SimMicros sim_utime;
+    bool valid;
+    attitude_truth_t msg;
+  };
+  std::vector<HeldTruth> restart_held;
 
   auto setRunning = [&] {
     if (stalled) {
@@ -42,11 +65,21 @@ void runSensorProcess(LcmNode& node, const SensorProcessConfig& config,
     }
   };
 
+  // Lockstep publisher ids are --instance numbers; > 1 is a restart (the launcher passes 1 + the
+  // number of restarts) joining a running simulation whose early truth is no longer in the
+  // dynamics' history: such a sensor starts at the first truth it hears (the oldest resent one;
+  // the controller drops samples at instants it has already acted on).
+  const bool restarted = lockstep && node.publisherId() > 1;
+  bool holding_restart = restarted;
   SubscribeOptions subscribe;
   subscribe.delivery = lockstep ? Delivery::InOrder : Delivery::Latest;
   // Lockstep: every truth message is owed from seq 0 (publisher ids are --instance numbers, not
   // start times, so "started after us" cannot be told from them).
-  subscribe.owed_from_seq0 = lockstep;
+  subscribe.owed_from_seq0 = lockstep && !restarted;
+  // Lockstep: never give a lost truth datagram up (the run would differ); the resend period
+  // stays the node's, and a stall that lasts ends the run in the dynamics and controller after
+  // run.lockstep_timeout.
+  if (lockstep) subscribe.resend_max_attempts = std::numeric_limits<int>::max();
   subscribe.newest_publisher_only = true;  // a restarted dynamics replaces the old stream
   node.subscribe<attitude_truth_t>(
       kTruthChannel,
@@ -63,14 +96,48 @@ void runSensorProcess(LcmNode& node, const SensorProcessConfig& config,
         if (t > last_truth_sim) last_truth_sim = t;
         node.setSimUtime(last_truth_sim);
         setRunning();
+        if (holding_restart) {
+          restart_held.push_back(HeldTruth{t, problem.empty(), truth});
+          return;
+        }
         callbacks.on_truth(t, problem.empty() ? &truth : nullptr);
       },
       subscribe);
 
+  const double start_s = monotonicNow();
+  double next_no_truth_request_s = start_s + kNoTruthRequestS;
   node.addTimer(kWatchPeriodS, [&] {
-    if (!have_truth) return;
+    if (!have_truth) {
+      const double now_s = monotonicNow();
+      if (lockstep && now_s >= next_no_truth_request_s) {
+        // No stream known yet (nothing received, or not owed from 0): ask for all it holds.
+        if (!node.requestMissing(kTruthChannel)) node.requestResend(kTruthChannel, 0, -1);
+        next_no_truth_request_s = now_s + kNoTruthRequestS;
+      }
+      return;
+    }
     const double now_s = monotonicNow();
     const double silence_s = now_s - last_truth_wall_s;
+    if (holding_restart && silence_s > kRestartSettleS) {
+      holding_restart = false;
+      std::stable_sort(restart_held.begin(), restart_held.end(),
+                       [](const HeldTruth& a, const HeldTruth& b) {
+                         return a.sim_utime < b.sim_utime;
+                       });
+      const SimMicros from = last_truth_sim - kRestartWindowUs;
+      std::size_t used = 0;
+      for (const HeldTruth& h : restart_held) {
+        if (h.sim_utime < from) continue;
+        ++used;
+        callbacks.on_truth(h.sim_utime, h.valid ? &h.msg : nullptr);
+      }
+      spdlog::info("restart: heard {} truth messages of the dynamics' history up to sim t = {:.3f} "
+                   "s; sampling the newest {} (from sim t = {:.3f} s)",
+                   restart_held.size(), microsToSeconds(last_truth_sim), used,
+                   microsToSeconds(from));
+      restart_held.clear();
+      restart_held.shrink_to_fit();
+    }
     if (lockstep) {
       const double retry_s = silence_s > kStalledAfterS ? kResendIdleS : kResendRetryS;
       if (silence_s > kResendAfterS && now_s - last_request_s >= retry_s) {

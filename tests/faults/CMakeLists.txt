@@ -68,6 +68,8 @@ add_dependencies(fault_process_death_tests attsim attsim-dynamics attsim-gyro at
   attsim-controller attsim-logger)
 foreach(case
     LockstepDynamicsKilledResumesFromCheckpointWithIdenticalTruth
+    LockstepGyroKilledMidSlewRejoinsAndTheSlewCompletes
+    LockstepStarTrackerKilledMidSlewRejoinsAndTheSlewCompletes
     RealtimeDynamicsKilledResumesFromTheCheckpointState
     RealtimeControllerKilledInHoldRegainsControlWithoutTransient
     RealtimeGyroKilledRejoins
@@ -87,6 +89,7 @@ add_dependencies(fault_lossy_bus_tests attsim attsim-dynamics attsim-gyro attsim
   attsim-controller attsim-logger)
 foreach(case
     LockstepTruthUnderFivePercentLossIsByteIdentical
+    LockstepTruthUnderTwentyPercentLossIsByteIdentical
     RealtimeHoldUnderLossDuplicationAndReorderingStaysWithinTwiceLossFree)
   attsim_add_netns_test(NAME Faults.LossyBus.${case}
     COMMAND fault_lossy_bus_tests --gtest_filter=LossyBus.${case}

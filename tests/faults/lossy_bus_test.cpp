@@ -240,10 +240,10 @@ TEST_F(LossyBus, LockstepTruthUnderFivePercentLossIsByteIdentical) {
   expectIdenticalTruth(reference, run("lossy", "lockstep"));
 }
 
-// Disabled: 1 run in 3 differed (140 truth payloads) because attsim-gyro and attsim-star-tracker
-// gave up on one ATT_TRUTH datagram after their 10 resend requests (at 20 % loss a request or
-// its answer is lost 36 % of the time); a lockstep consumer must not give up that early.
-TEST_F(LossyBus, DISABLED_LockstepTruthUnderTwentyPercentLossIsByteIdentical) {
+// At 20 % loss a resend request or its answer is lost 36 % of the time: a lockstep consumer must
+// keep asking (resend_max_attempts from run.lockstep_timeout), never give a datagram up after a
+// fixed number of requests (the node's default 10 made 1 run in 3 differ).
+TEST_F(LossyBus, LockstepTruthUnderTwentyPercentLossIsByteIdentical) {
   const fs::path reference = run("reference", "lockstep");
   NftLoss loss(20);
   ASSERT_TRUE(loss.ok());

@@ -10,9 +10,9 @@
 //   - logger (realtime): a new log segment (log.lcm.1), the first one kept; `attsim log info`
 //     over both counts the truth lost while no logger ran.
 // Lockstep cases run without the logger (truth heard on the bus): after a restart of a publisher
-// the logger's LOG_PROGRESS holds lockstep to about real time, and a restarted lockstep sensor
-// never hears truth (see the faults-a report); those lockstep cases are not here yet,
-// nor a lockstep controller restart mid-slew (it rebuilds its estimate from replayed history).
+// the logger's LOG_PROGRESS holds lockstep to about real time (see the faults-a report). A
+// lockstep gyro / star tracker killed mid-slew rejoins and the slew completes. Not here yet: a
+// lockstep controller restart mid-slew (it rebuilds its estimate from replayed history).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -129,6 +129,56 @@ class ProcessDeath : public ::testing::Test {
     return run_dir;
   }
 
+  // A sensor killed mid-slew in lockstep (logger off, truth taken from the bus): the launcher
+  // restarts it (--instance 2); it asks the dynamics for truth (the run is stalled: the dynamics
+  // waits for the controller, which waits for this sensor) and starts from the oldest truth
+  // still in the dynamics' history; the controller drops samples at instants it already acted
+  // on. Up to the kill the truth is the unkilled run's, byte for byte; after it the restarted
+  // sensor's noise stream starts again from its seed, so the truth differs: the slew must still
+  // complete and settle, with no transient above the detumble threshold in the final hold.
+  void expectLockstepSensorKillCompletesSlew(const std::string& victim) {
+    const fs::path s = scenario(kSlewScenario);
+    run("reference", s, "lockstep", "", 0.0, /*logger=*/false);
+    std::map<std::int64_t, std::vector<std::uint8_t>> reference;
+    for (const auto& r : heard_) reference[r.sim_utime] = r.payload;
+    run("killed", s, "lockstep", victim, kKillAtS, /*logger=*/false);
+    ASSERT_FALSE(heard_.empty());
+    std::size_t before_kill = 0, differing_before_kill = 0;
+    double max_hold_rate = 0.0;
+    const TruthRecord* last = &heard_.front();
+    for (const auto& r : heard_) {
+      if (r.sim_utime > last->sim_utime) last = &r;
+      if (r.sim_utime >= kFinalHoldFromUs) max_hold_rate = std::max(max_hold_rate, rateNorm(r.msg));
+      // Truth up to the kill instant cannot depend on it (sensor samples reach the dynamics only
+      // through the controller's commands at later instants).
+      if (r.sim_utime > killed_at_us_ - kKillSlackUs) continue;
+      const auto it = reference.find(r.sim_utime);
+      if (it == reference.end()) continue;
+      ++before_kill;
+      if (it->second != r.payload) ++differing_before_kill;
+    }
+    const double final_error = pointingErrorDeg(last->msg, kSlewTarget);
+    std::printf("[ measured ] %s killed at %.2f s: %zu truth before the kill compared, %zu "
+                "differ; final pointing error %.3g deg at %.2f s; max |omega_b| in the final "
+                "hold %.3g rad/s\n",
+                victim.c_str(), killed_at_us_ * 1e-6, before_kill, differing_before_kill,
+                final_error, last->sim_utime * 1e-6, max_hold_rate);
+    EXPECT_GT(before_kill, 1000U);
+    EXPECT_EQ(differing_before_kill, 0U);
+    // The run completed (run() checks the summary); a passive listener may miss the last few.
+    EXPECT_GE(last->sim_utime, 79'000'000);
+    EXPECT_LT(final_error, kSettledDeg);
+    EXPECT_LT(max_hold_rate, kDetumbleThreshold);
+  }
+
+  // [s] sim time of the kill: mid-slew (the slew runs from 10 s for ~38 s).
+  static constexpr double kKillAtS = 25.0;
+  // [us] the kill lands a little after the sim time last seen on the bus; truth this close to
+  // it is not compared with the unkilled run.
+  static constexpr std::int64_t kKillSlackUs = 1'000'000;
+  // [us] the final hold: the slew has ended and settled (schedule hold at 70 s).
+  static constexpr std::int64_t kFinalHoldFromUs = 70'000'000;
+
   fs::path work_;
   std::vector<TruthRecord> heard_;  // truth heard on the bus during the last run
   std::int64_t killed_at_us_ = -1;  // sim time seen on the bus just before the SIGKILL
@@ -170,6 +220,14 @@ TEST_F(ProcessDeath, LockstepDynamicsKilledResumesFromCheckpointWithIdenticalTru
   EXPECT_LE(first_of_second, killed_at_us_);
   EXPECT_GT(first_of_second, killed_at_us_ - 2 * checkpoint_us);
   EXPECT_NE(readText(killed / "dynamics.log").find("resumed from"), std::string::npos);
+}
+
+TEST_F(ProcessDeath, LockstepGyroKilledMidSlewRejoinsAndTheSlewCompletes) {
+  expectLockstepSensorKillCompletesSlew("gyro");
+}
+
+TEST_F(ProcessDeath, LockstepStarTrackerKilledMidSlewRejoinsAndTheSlewCompletes) {
+  expectLockstepSensorKillCompletesSlew("star_tracker");
 }
 
 // ------------------------------------------------------------------------------------ realtime
