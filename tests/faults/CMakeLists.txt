@@ -70,6 +70,7 @@ foreach(case
     LockstepDynamicsKilledResumesFromCheckpointWithIdenticalTruth
     LockstepGyroKilledMidSlewRejoinsAndTheSlewCompletes
     LockstepStarTrackerKilledMidSlewRejoinsAndTheSlewCompletes
+    LockstepControllerKilledMidSlewTheSlewCompletesAndSettles
     RealtimeDynamicsKilledResumesFromTheCheckpointState
     RealtimeControllerKilledInHoldRegainsControlWithoutTransient
     RealtimeGyroKilledRejoins

@@ -11,8 +11,8 @@
 //     over both counts the truth lost while no logger ran.
 // Lockstep cases run without the logger (truth heard on the bus): after a restart of a publisher
 // the logger's LOG_PROGRESS holds lockstep to about real time (see the faults-a report). A
-// lockstep gyro / star tracker killed mid-slew rejoins and the slew completes. Not here yet: a
-// lockstep controller restart mid-slew (it rebuilds its estimate from replayed history).
+// lockstep gyro / star tracker / controller killed mid-slew rejoins and the slew completes (the
+// controller rebuilds its estimate from the inputs still in the sensors' histories).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -228,6 +228,29 @@ TEST_F(ProcessDeath, LockstepGyroKilledMidSlewRejoinsAndTheSlewCompletes) {
 
 TEST_F(ProcessDeath, LockstepStarTrackerKilledMidSlewRejoinsAndTheSlewCompletes) {
   expectLockstepSensorKillCompletesSlew("star_tracker");
+}
+
+// The controller SIGKILLed mid-slew in lockstep (issue 7 item 9): the restart (--instance 2)
+// starts its inputs at the first of each it hears (the oldest still in the sensors' histories),
+// rebuilds its estimate from them and follows the schedule; the slew must complete and settle,
+// with no transient above the detumble threshold in the final hold. (It does not yet skip the
+// replayed history nor re-plan the slew from its estimate: see the faults-a2 report.)
+TEST_F(ProcessDeath, LockstepControllerKilledMidSlewTheSlewCompletesAndSettles) {
+  run("killed", scenario(kSlewScenario), "lockstep", "controller", kKillAtS, /*logger=*/false);
+  ASSERT_FALSE(heard_.empty());
+  const TruthRecord* last = &heard_.front();
+  double max_hold_rate = 0.0;
+  for (const auto& r : heard_) {
+    if (r.sim_utime > last->sim_utime) last = &r;
+    if (r.sim_utime >= kFinalHoldFromUs) max_hold_rate = std::max(max_hold_rate, rateNorm(r.msg));
+  }
+  const double final_error = pointingErrorDeg(last->msg, kSlewTarget);
+  std::printf("[ measured ] controller killed at %.2f s: final pointing error %.3g deg at %.2f s; "
+              "max |omega_b| in the final hold %.3g rad/s\n",
+              killed_at_us_ * 1e-6, final_error, last->sim_utime * 1e-6, max_hold_rate);
+  EXPECT_GE(last->sim_utime, 79'000'000);
+  EXPECT_LT(final_error, kSettledDeg);
+  EXPECT_LT(max_hold_rate, kDetumbleThreshold);
 }
 
 // ------------------------------------------------------------------------------------ realtime
