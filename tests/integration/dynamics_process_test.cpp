@@ -658,9 +658,15 @@ processes:
   observer.spinFor(0.3);
   ASSERT_EQ(observer.truths().back().header.sim_utime, reached) << "it must hold still";
   const SimMicros complete = reached + kMicrosPerSecond;
-  progress(complete);
-  ASSERT_TRUE(observer.spinUntil(
-      [&] { return observer.truths().back().header.sim_utime >= complete + kWindowUs; }, 5.0));
+  // Repeated like the real logger's periodic LOG_PROGRESS: one datagram may be lost on a loaded
+  // machine (the suite failed once here, 1 run in ~10, waiting on a single message).
+  bool advanced = false;
+  for (int i = 0; i < 50 && !advanced; ++i) {
+    progress(complete);
+    advanced = observer.spinUntil(
+        [&] { return observer.truths().back().header.sim_utime >= complete + kWindowUs; }, 0.1);
+  }
+  ASSERT_TRUE(advanced);
   observer.spinFor(0.3);
   EXPECT_EQ(observer.truths().back().header.sim_utime, complete + kWindowUs)
       << "advances exactly to the end of the window";
