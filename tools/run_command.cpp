@@ -183,8 +183,9 @@ void addRunCommands(CLI::App& app, int* exit_code) {
       "run a whole simulation: start every process of the scenario, supervise them, write a run "
       "directory (scenario.yaml, log.lcm, summary.json, one NAME.log per process, report.html)");
   run->add_option("scenario", run_options->scenario_file,
-                  "scenario YAML file (default: the embedded default scenario)")
-      ->check(CLI::ExistingFile);
+                  "scenario YAML file (default: the embedded default scenario)");
+  // No CLI::ExistingFile check: a missing file is a scenario error like any other (one line
+  // naming the file, exit 2), not CLI11's two-line usage error with exit 105.
   run->add_option("--clock", run_options->clock, "clock mode (default: the scenario's run.clock)")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
   run->add_option("--duration", run_options->duration_s, "simulation time to run [s]")

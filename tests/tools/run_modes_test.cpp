@@ -324,12 +324,13 @@ TEST_F(RunModesTest, BadScenarioFilesGiveOneClearErrorEach) {
     EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << "one line: " << err;
     EXPECT_FALSE(fs::exists(run_dir)) << c.yaml;
   }
-  // A scenario file that does not exist: CLI11's file check rejects it as a usage error (exit
-  // 105, its message plus "Run with --help"), before anything starts, naming the file.
+  // A scenario file that does not exist is a scenario error like the others: exit 2, one line
+  // naming the file, before anything starts.
   const std::string missing = (work_ / "no_such.yaml").string();
-  EXPECT_NE(attsim({"run", missing, "--out", run_dir.string()}), 0);
+  EXPECT_EQ(attsim({"run", missing, "--out", run_dir.string()}), 2);
   const std::string err = readFile(work_ / "attsim.stderr");
   EXPECT_NE(err.find(missing), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << "one line: " << err;
   EXPECT_FALSE(fs::exists(run_dir));
 }
 
