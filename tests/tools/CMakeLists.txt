@@ -75,3 +75,7 @@ foreach(case
     COMMAND run_multicraft_tests --gtest_filter=RunMulticraftTest.${case}
     TIMEOUT 120 LABELS tools)
 endforeach()
+# attsim cmd against a run started --isolated (issue 7 item 6): realtime, ~25 s.
+attsim_add_netns_test(NAME RunCommand.LiveSlewCommandReachesAnIsolatedRunByItsRunDirectory
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/live_commands_test.sh $<TARGET_FILE:attsim>
+  TIMEOUT 120 LABELS tools)
