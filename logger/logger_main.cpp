@@ -294,6 +294,9 @@ class Recorder {
                   "; the simulation goes on, the rest is NOT recorded",
                   what, attsim::microsToSeconds(failed_at_complete_), writer_.eventsWritten());
     node_.setState(attsim::heartbeat_t::STATE_ERROR, note());
+    // At once, not at the next 1 s heartbeat: a short run may end before that (the disk-full
+    // test failed on a quiet machine: a 60 s lockstep run took 0.45 s).
+    node_.publishHeartbeat();
   }
 
   std::string note() const {
