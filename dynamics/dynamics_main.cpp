@@ -10,17 +10,21 @@
 //     fails after run.lockstep_timeout. publisher_id = --instance, so payloads are deterministic.
 //   realtime: one RK4 step per absolute CLOCK_MONOTONIC deadline (t_wall = t0 + t_sim, never
 //     "sleep T after the work"), newest command applied, watchdog to zero torque after
-//     controller.command_timeout (said once, and once again when commands come back).
+//     controller.command_timeout (said once, and once again when commands come back);
+//     checkpoints are written by a helper thread (write + fsync + rename took 0.7-28 ms on this
+//     machine's disk: inline, every checkpoint delayed the next truth message by that much).
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "attsim/actuator_command_t.hpp"
 #include "attsim/attitude_truth_t.hpp"
@@ -31,6 +35,7 @@
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
 #include "core/message_checks.hpp"
+#include "core/realtime_sched.hpp"
 #include "core/scenario.hpp"
 #include "core/sim_time.hpp"
 #include "dynamics/dynamics_config.hpp"
@@ -105,6 +110,10 @@ class DynamicsProcess {
                                            : 0.0);
   }
 
+  ~DynamicsProcess() { finishCheckpointWrite(); }
+  DynamicsProcess(const DynamicsProcess&) = delete;
+  DynamicsProcess& operator=(const DynamicsProcess&) = delete;
+
   // Continues from the checkpoint in --run-dir. False (logged) if there is none usable.
   bool resume() {
     const std::string path = checkpointPath();
@@ -158,6 +167,7 @@ class DynamicsProcess {
       // A consumer that lost the last datagrams can only ask for them while we are still here.
       node_.spinUntil([this] { return control_stop_; }, kEndGraceS);
     }
+    finishCheckpointWrite();
     node_.setState(heartbeat_t::STATE_STOPPING, code == ExitCode::kOk ? "done" : "failed");
     node_.publishHeartbeat();
     spdlog::info("stopped at sim time {:.6f} s ({} truth messages, {} commands rejected)",
@@ -255,12 +265,16 @@ class DynamicsProcess {
   bool gatesOpen(SimMicros t) {
     if (paused_ && !waitWhilePaused()) return false;
     if (mode_ != ClockMode::Lockstep) return true;
-    if (params_.controller_enabled && t % params_.control_period_us == 0) {
+    // The ready conditions are checked before the descriptions are formatted: the logger window
+    // is checked at every step (a float format per step showed in the lockstep profile).
+    if (params_.controller_enabled && t % params_.control_period_us == 0 &&
+        last_instant_seen_us_ < t) {
       const bool ok = waitFor([this, t] { return last_instant_seen_us_ >= t; },
                               "ACTUATOR_CMD valid from " + formatSim(t), t, /*request=*/true);
       if (!ok) return false;
     }
-    if (params_.logger_enabled && log_complete_us_ >= 0) {
+    if (params_.logger_enabled && log_complete_us_ >= 0 &&
+        t - log_complete_us_ > kLoggerWindowUs) {
       const bool ok = waitFor([this, t] { return t - log_complete_us_ <= kLoggerWindowUs; },
                               "LOG_PROGRESS beyond " + formatSim(t - kLoggerWindowUs), t,
                               /*request=*/false);
@@ -363,11 +377,38 @@ class DynamicsProcess {
     checkpoint.state = model_.state();
     checkpoint.active_command_valid_from = active_valid_from_us_;
     checkpoint.last_command_instant_seen = last_instant_seen_us_;
+    if (mode_ == ClockMode::Realtime) {
+      // Off the pacing thread. One write at a time: if the previous one (a checkpoint interval
+      // of wall time ago) still runs, the disk is stuck and this one is skipped, said once.
+      if (checkpoint_busy_.load()) {
+        if (!checkpoint_skip_said_) {
+          spdlog::warn("checkpoint at {} skipped: the previous checkpoint is still being written",
+                       formatSim(t));
+          checkpoint_skip_said_ = true;
+        }
+        return;
+      }
+      finishCheckpointWrite();
+      checkpoint_busy_.store(true);
+      checkpoint_writer_ = std::thread([this, path = checkpointPath(), checkpoint, t] {
+        try {
+          writeCheckpoint(path, checkpoint);
+        } catch (const std::exception& error) {
+          spdlog::error("checkpoint at {} failed: {}", formatSim(t), error.what());
+        }
+        checkpoint_busy_.store(false);
+      });
+      return;
+    }
     try {
       writeCheckpoint(checkpointPath(), checkpoint);
     } catch (const std::exception& error) {
       spdlog::error("checkpoint at {} failed: {}", formatSim(t), error.what());
     }
+  }
+
+  void finishCheckpointWrite() {
+    if (checkpoint_writer_.joinable()) checkpoint_writer_.join();
   }
 
   static std::string formatSim(SimMicros t) { return fmt::format("{:.6f} s", microsToSeconds(t)); }
@@ -391,6 +432,9 @@ class DynamicsProcess {
   double anchor_wall_s_ = 0.0;  // [s] monotonic wall time of sim time anchor_sim_us_
   SimMicros anchor_sim_us_ = 0;
   std::int64_t truth_published_ = 0;
+  std::thread checkpoint_writer_;             // realtime: writes the newest checkpoint
+  std::atomic<bool> checkpoint_busy_{false};  // checkpoint_writer_ has not finished yet
+  bool checkpoint_skip_said_ = false;
 };
 
 }  // namespace
@@ -449,9 +493,10 @@ int runMain(int argc, char** argv) {
     LcmNode node(config);
     dynamics::DynamicsProcess process(params, mode, node, options.run_dir);
     if (resume && !process.resume()) return static_cast<int>(dynamics::ExitCode::kFailure);
-    spdlog::info("{} clock, step {} us, truth every {} us, controller {}, until sim {:.3f} s",
+    spdlog::info("{} clock, step {} us, truth every {} us, controller {}, until sim {:.3f} s{}",
                  toString(mode), params.model.stepUs(), params.truth_period_us,
-                 params.controller_enabled ? "enabled" : "disabled", microsToSeconds(end_us));
+                 params.controller_enabled ? "enabled" : "disabled", microsToSeconds(end_us),
+                 mode == ClockMode::Realtime ? ", " + describeScheduling() : std::string());
     return static_cast<int>(process.run(end_us));
   } catch (const NodeError& error) {
     spdlog::error("{}", error.what());
