@@ -12,6 +12,7 @@
 #include "attsim/sim_control_t.hpp"
 #include "core/lcm_node.hpp"
 #include "core/quaternion.hpp"
+#include "core/realtime_sched.hpp"
 #include "core/scenario.hpp"
 #include "tools/commands.hpp"
 #include "tools/in_process/in_process_command.hpp"
@@ -174,6 +175,37 @@ void addControlVerb(CLI::App& cmd, const std::string& verb, std::int8_t action,
   });
 }
 
+// --realtime-priority / --timer-slack-ns (owner: rt): applied to this process before it starts
+// any other, so every process of the run (and its LCM receive thread) inherits them. Realtime
+// runs only: a SCHED_FIFO lockstep run is CPU-bound and would starve the rest of the machine.
+// False (said on stderr) when the options cannot be used; an OS refusal is a warning, not an error.
+bool applyRunScheduling(const RunOptions& run, const RealtimeSchedOptions& sched) {
+  if (sched.fifo_priority <= 0 && sched.timer_slack_ns < 0) return true;
+  if (const std::string problem = sched.validate(); !problem.empty()) {
+    std::cerr << "attsim run: " << problem << std::endl;
+    return false;
+  }
+  std::string clock = run.clock;
+  if (clock.empty()) {
+    try {
+      clock = Scenario::load(run.scenario_file, run.sets).getString("run.clock");
+    } catch (const ScenarioError&) {
+      return true;  // runSimulation reports the scenario error
+    }
+  }
+  if (clock != "realtime") {
+    std::cerr << "attsim run: --realtime-priority and --timer-slack-ns are for --clock realtime "
+                 "(this run is "
+              << clock << ")" << std::endl;
+    return false;
+  }
+  for (const std::string& problem : applyRealtimeSched(sched)) {
+    std::cerr << "attsim run: WARNING: " << problem << std::endl;
+  }
+  std::cerr << "attsim run: processes start with " << describeScheduling() << std::endl;
+  return true;
+}
+
 }  // namespace
 
 void addRunCommands(CLI::App& app, int* exit_code) {
@@ -214,7 +246,14 @@ void addRunCommands(CLI::App& app, int* exit_code) {
                 "run dynamics, sensors and controller in this one process with no LCM (lockstep "
                 "timing, as fast as the CPU allows); with --out DIR writes DIR/summary.json and "
                 "DIR/control.csv, no log.lcm");
-  run->callback([run_options, in_process, exit_code] {
+  auto sched = std::make_shared<RealtimeSchedOptions>();
+  run->add_option("--realtime-priority", sched->fifo_priority,
+                  "realtime runs: start every process at SCHED_FIFO with this priority (1-99; "
+                  "needs root or CAP_SYS_NICE; a refusal is a warning)");
+  run->add_option("--timer-slack-ns", sched->timer_slack_ns,
+                  "realtime runs: timer slack of every process [ns] (Linux default 50000; "
+                  "SCHED_FIFO has none)");
+  run->callback([run_options, in_process, sched, exit_code] {
     if (*in_process) {
       if (run_options->clock == "realtime" || run_options->isolated) {
         std::cerr << "attsim run: --in-process has no bus and no wall clock: it cannot be combined "
@@ -229,6 +268,10 @@ void addRunCommands(CLI::App& app, int* exit_code) {
       o.duration_s = run_options->duration_s;
       o.out_dir = run_options->out_dir;
       *exit_code = runInProcessCommand(o, std::cout, std::cerr);
+      return;
+    }
+    if (!applyRunScheduling(*run_options, *sched)) {
+      *exit_code = kConfigErrorExitCode;
       return;
     }
     *exit_code = runSimulation(*run_options);

@@ -12,3 +12,8 @@ gtest_discover_tests(scenario_tests)
 add_executable(lcm_node_tests lcm_node_test.cpp)
 target_link_libraries(lcm_node_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
 gtest_discover_tests(lcm_node_tests)
+
+# --realtime-priority / --timer-slack-ns plumbing (owner: rt).
+add_executable(realtime_sched_tests realtime_sched_test.cpp)
+target_link_libraries(realtime_sched_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
+gtest_discover_tests(realtime_sched_tests)

@@ -79,3 +79,17 @@ endforeach()
 attsim_add_netns_test(NAME RunCommand.LiveSlewCommandReachesAnIsolatedRunByItsRunDirectory
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/live_commands_test.sh $<TARGET_FILE:attsim>
   TIMEOUT 120 LABELS tools)
+# attsim run --realtime-priority / --timer-slack-ns (owner: rt).
+add_executable(run_realtime_priority_tests run_realtime_priority_test.cpp)
+target_link_libraries(run_realtime_priority_tests PRIVATE GTest::gtest_main attsim_warnings)
+target_compile_definitions(run_realtime_priority_tests PRIVATE
+  ATTSIM_BINARY="$<TARGET_FILE:attsim>")
+add_dependencies(run_realtime_priority_tests attsim attsim-dynamics attsim-gyro
+  attsim-star-tracker attsim-controller attsim-logger)
+foreach(case
+    RefusedForLockstepAndOutOfRangeBeforeAnythingStarts
+    EveryThreadOfEveryProcessRunsAtSchedFifo)
+  attsim_add_netns_test(NAME RunRealtimePriority.${case}
+    COMMAND run_realtime_priority_tests --gtest_filter=RunRealtimePriority.${case}
+    TIMEOUT 60 LABELS tools)
+endforeach()

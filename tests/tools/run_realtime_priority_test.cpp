@@ -1,0 +1,162 @@
+// attsim run --realtime-priority / --timer-slack-ns (owner: rt): the launcher sets them on
+// itself before it starts anything, so every process of the run and every thread of each (LCM's
+// receive thread included) runs with them. Runs in a private network and PID namespace
+// (attsim_add_netns_test), so /proc shows only this test's processes.
+#include <dirent.h>
+#include <gtest/gtest.h>
+#include <sched.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// Runs a shell command, returns its exit status and (merged) output.
+int runShell(const std::string& command, std::string* output) {
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return -1;
+  char buffer[512];
+  while (fgets(buffer, sizeof buffer, pipe) != nullptr) *output += buffer;
+  const int status = pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+fs::path freshDir(const std::string& name) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("attsim_rtprio_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  return dir;
+}
+
+std::string readFile(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// /proc/PID/task/TID/stat: field 41 is the policy (0 SCHED_OTHER, 1 SCHED_FIFO), field 40 the
+// rt_priority; the command name is field 2 in parentheses.
+struct ThreadSched {
+  std::string comm;
+  int policy = -1;
+  int rt_priority = -1;
+};
+
+bool readThreadSched(const fs::path& stat_path, ThreadSched* out) {
+  const std::string text = readFile(stat_path);
+  const auto open = text.find('(');
+  const auto close = text.rfind(')');
+  if (open == std::string::npos || close == std::string::npos) return false;
+  out->comm = text.substr(open + 1, close - open - 1);
+  std::istringstream rest(text.substr(close + 2));
+  std::vector<std::string> fields;
+  std::string field;
+  while (rest >> field) fields.push_back(field);
+  // rest starts at field 3 (state): field N is fields[N - 3].
+  if (fields.size() < 39) return false;
+  out->rt_priority = std::stoi(fields[40 - 3]);
+  out->policy = std::stoi(fields[41 - 3]);
+  return true;
+}
+
+// Every thread of every attsim process now: comm -> the threads' (policy, priority) pairs.
+std::map<std::string, std::set<std::pair<int, int>>> attsimThreads() {
+  std::map<std::string, std::set<std::pair<int, int>>> found;
+  for (const auto& proc : fs::directory_iterator("/proc")) {
+    const std::string pid = proc.path().filename();
+    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::error_code error;
+    for (const auto& task : fs::directory_iterator(proc.path() / "task", error)) {
+      ThreadSched sched;
+      if (!readThreadSched(task.path() / "stat", &sched)) continue;
+      if (sched.comm.rfind("attsim", 0) != 0) continue;
+      std::string name = sched.comm;
+      // The launcher's own name is "attsim"; LCM's thread keeps its process's comm.
+      found[name].insert({sched.policy, sched.rt_priority});
+    }
+  }
+  return found;
+}
+
+bool fifoPermitted() {
+  bool ok = false;
+  std::thread([&] {
+    sched_param param{};
+    param.sched_priority = 1;
+    ok = sched_setscheduler(0, SCHED_FIFO, &param) == 0;
+  }).join();
+  return ok;
+}
+
+TEST(RunRealtimePriority, RefusedForLockstepAndOutOfRangeBeforeAnythingStarts) {
+  const fs::path dir = freshDir("refused");
+  std::string output;
+  EXPECT_EQ(runShell(std::string(ATTSIM_BINARY) + " run --clock lockstep --duration 1 --out " +
+                         dir.string() + " --realtime-priority 10",
+                     &output),
+            2)
+      << output;
+  EXPECT_NE(output.find("are for --clock realtime (this run is lockstep)"), std::string::npos)
+      << output;
+  output.clear();
+  EXPECT_EQ(runShell(std::string(ATTSIM_BINARY) + " run --clock realtime --duration 1 --out " +
+                         dir.string() + " --realtime-priority 100",
+                     &output),
+            2)
+      << output;
+  EXPECT_NE(output.find("got 100"), std::string::npos) << output;
+  EXPECT_FALSE(fs::exists(dir)) << "nothing may be created for a refused option";
+}
+
+TEST(RunRealtimePriority, EveryThreadOfEveryProcessRunsAtSchedFifo) {
+  if (!fifoPermitted()) GTEST_SKIP() << "SCHED_FIFO not permitted for this user";
+  const fs::path dir = freshDir("fifo");
+  const std::string command = std::string(ATTSIM_BINARY) +
+                              " run --clock realtime --duration 4 --progress none --no-report "
+                              "--realtime-priority 3 --timer-slack-ns 1000 --out " +
+                              dir.string();
+  std::string output;
+  int status = -1;
+  std::thread run([&] { status = runShell(command, &output); });
+  // Sample while the five processes run (they are up within ~1 s; the run lasts 4 s).
+  std::map<std::string, std::set<std::pair<int, int>>> seen;
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  const std::set<std::string> wanted{"attsim-dynamics", "attsim-gyro", "attsim-star-tra",
+                                     "attsim-controll", "attsim-logger"};
+  while (std::chrono::steady_clock::now() < give_up) {
+    for (const auto& [name, scheds] : attsimThreads())
+      seen[name].insert(scheds.begin(), scheds.end());
+    bool all = true;
+    for (const std::string& name : wanted) all = all && seen.count(name) != 0;
+    if (all) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  run.join();
+  EXPECT_EQ(status, 0) << output;
+  EXPECT_NE(output.find("processes start with SCHED_FIFO priority 3, timer slack"),
+            std::string::npos)
+      << output;
+  for (const std::string& name : wanted) {
+    ASSERT_EQ(seen.count(name), 1u) << name << " not seen running";
+    // Every thread seen: SCHED_FIFO (policy 1) at priority 3, nothing else.
+    EXPECT_EQ(seen[name], (std::set<std::pair<int, int>>{{1, 3}})) << name;
+  }
+  EXPECT_NE(readFile(dir / "dynamics.log").find("SCHED_FIFO priority 3"), std::string::npos)
+      << readFile(dir / "dynamics.log");
+  fs::remove_all(dir);
+}
+
+}  // namespace
