@@ -45,8 +45,9 @@ double CircularOrbit::period() const {
 }
 
 Vec3 CircularOrbit::position_i(double t) const {
-  const double u = phase_rad_ + mean_motion_ * t;
-  return radius_ * (std::cos(u) * node_i_ + std::sin(u) * quadrant_i_);
+  double cos_u = 1.0, sin_u = 0.0;
+  argumentOfLatitude(t, &cos_u, &sin_u);
+  return positionFromAngle_i(cos_u, sin_u);
 }
 
 Vec3 CircularOrbit::velocity_i(double t) const {
@@ -54,12 +55,25 @@ Vec3 CircularOrbit::velocity_i(double t) const {
   return radius_ * mean_motion_ * (-std::sin(u) * node_i_ + std::cos(u) * quadrant_i_);
 }
 
+void CircularOrbit::argumentOfLatitude(double t, double* cos_u, double* sin_u) const {
+  const double u = phase_rad_ + mean_motion_ * t;
+  *cos_u = std::cos(u);
+  *sin_u = std::sin(u);
+}
+
 Vec3 gravityGradientTorque_b(double mu, const Vec3& r_i, const Quaternion& q_ib,
                              const Mat3& inertia_b) {
   const double r = r_i.norm();
-  // n_b = R_ib^T (-r_i / r): R_ib maps body to inertial, so its transpose maps inertial to body.
-  const Vec3 nadir_b = q_ib.toRotationMatrix().transpose() * (-r_i / r);
-  return (3.0 * mu / (r * r * r)) * nadir_b.cross(inertia_b * nadir_b);
+  return gravityGradientTorqueFromNadir_b(3.0 * mu / (r * r * r), -r_i / r, q_ib, inertia_b);
+}
+
+Vec3 gravityGradientTorqueFromNadir_b(double coefficient, const Vec3& nadir_i,
+                                      const Quaternion& q_ib, const Mat3& inertia_b) {
+  // n_b = R_ibᵀ n_i = R(q*) n_i. Seed eq 9 is homogeneous of degree 2 in q, so for a non-unit q it
+  // gives |q|² R(q/|q|) v: dividing by |q|² keeps the torque independent of the stage
+  // quaternion's norm, as the rotation matrix divided by |q|² did (and needs no 3x3 matrix).
+  const Vec3 nadir_b = rotateVectorEq9(q_ib.conjugate(), nadir_i) / q_ib.squaredNorm();
+  return coefficient * nadir_b.cross(inertia_b * nadir_b);
 }
 
 }  // namespace attsim::dynamics

@@ -44,6 +44,27 @@ class CircularOrbit {
   Vec3 position_i(double t) const;  // [m] at t [s] since scenario start
   Vec3 velocity_i(double t) const;  // [m/s]
 
+  // cos u and sin u of the argument of latitude u = phase + n t at t [s] (what position_i uses).
+  void argumentOfLatitude(double t, double* cos_u, double* sin_u) const;
+  // [-] unit vector from the spacecraft towards the central body, inertial frame, at the argument
+  // of latitude given by its cosine and sine: −(cos u · node + sin u · quadrant) = −r_i / r.
+  Vec3 nadirFromAngle_i(double cos_u, double sin_u) const {
+    return -(cos_u * node_i_ + sin_u * quadrant_i_);
+  }
+  // [-] the same at u + δ from cos/sin of u and of δ (angle addition: within a few ulp of the
+  // direct value, with no error carried from one call to the next). The truth model's RK4 stages
+  // at t + h/2 and t + h share the one sincos at t this way.
+  Vec3 nadirAhead_i(double cos_u, double sin_u, double cos_delta, double sin_delta) const {
+    return nadirFromAngle_i(cos_u * cos_delta - sin_u * sin_delta,
+                            sin_u * cos_delta + cos_u * sin_delta);
+  }
+  // [m] position at the argument of latitude given by its cosine and sine (position_i's formula).
+  Vec3 positionFromAngle_i(double cos_u, double sin_u) const {
+    return radius_ * (cos_u * node_i_ + sin_u * quadrant_i_);
+  }
+  // [1/s^2] 3 μ / r³, the gravity-gradient coefficient (constant on a circular orbit).
+  double gravityGradientCoefficient() const { return 3.0 * mu_ / (radius_ * radius_ * radius_); }
+
  private:
   double radius_;
   double mean_motion_;
@@ -60,5 +81,10 @@ class CircularOrbit {
 // the sign of n_b does not matter). r_i is the position [m], q_ib the attitude, inertia_b [kg m^2].
 Vec3 gravityGradientTorque_b(double mu, const Vec3& r_i, const Quaternion& q_ib,
                              const Mat3& inertia_b);
+// The same torque from the coefficient 3 μ / r³ [1/s^2] and the unit nadir direction nadir_i
+// (inertial): what the truth model evaluates four times per RK4 step. q_ib need not be unit: the
+// nadir is rotated by seed eq 9 with q* and divided by |q|², i.e. by the rotation of q / |q|.
+Vec3 gravityGradientTorqueFromNadir_b(double coefficient, const Vec3& nadir_i,
+                                      const Quaternion& q_ib, const Mat3& inertia_b);
 
 }  // namespace attsim::dynamics

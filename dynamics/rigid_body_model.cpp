@@ -27,8 +27,11 @@ constexpr double kStepWholeUsTolerance = 1e-6;
 constexpr double kInitialQuatNormTolerance = 1e-3;
 // A checkpoint comes from a normalised state; a larger deviation means a corrupted blob.
 constexpr double kRestoredQuatNormTolerance = 1e-6;
-// The message carries num_wheels as int8.
-constexpr std::size_t kMaxWheels = 127;
+constexpr std::size_t kMaxWheels = kMaxWheelCount;
+// The speed limiter is skipped for a wheel whose predicted speed is this far (relative to the
+// magnitudes involved) inside its limit: there its exact check cannot bind, whatever its rounding
+// (~1e-16 relative), so the result is bit-identical to running it.
+constexpr double kLimiterSkipMargin = 1e-9;
 constexpr const char* kBlobMagic = "attsim.dynamics.State";
 constexpr const char* kBlobVersion = "v1";
 
@@ -249,31 +252,41 @@ RigidBodyModel::RigidBodyModel(Params params)
       orbit_(params_.orbit),
       step_us_(params_.stepUs()),
       dt_(static_cast<double>(step_us_) * 1e-6) {
-  const std::size_t n = params_.wheels.size();
-  axes_b_.resize(3, static_cast<Eigen::Index>(n));
-  wheel_inertia_.resize(n);
-  friction_.resize(n);
+  // validate() guarantees at most kMaxWheels; the min tells the compiler too (its allocation-size
+  // warning cannot see the check).
+  const std::size_t n = std::min(params_.wheels.size(), kMaxWheels);
+  const auto count = static_cast<Eigen::Index>(n);
+  axes_b_.resize(3, count);
+  wheel_inertia_.resize(count);
+  friction_.resize(count);
+  max_torque_.resize(count);
   Mat3 spin_excluded_b = params_.inertia_b;
   for (std::size_t k = 0; k < n; ++k) {
     ReactionWheelParams& wheel = params_.wheels[k];
+    const auto i = static_cast<Eigen::Index>(k);
     wheel.axis_b.normalize();
-    axes_b_.col(static_cast<Eigen::Index>(k)) = wheel.axis_b;
-    wheel_inertia_[k] = wheel.inertia;
-    friction_[k] = wheel.viscous_friction;
+    axes_b_.col(i) = wheel.axis_b;
+    wheel_inertia_[i] = wheel.inertia;
+    friction_[i] = wheel.viscous_friction;
+    max_torque_[i] = wheel.max_torque;
     spin_excluded_b -= wheel.inertia * wheel.axis_b * wheel.axis_b.transpose();
   }
   inertia_spin_excluded_inv_b_ = spin_excluded_b.inverse();
   inv_inertia_axes_b_ = inertia_spin_excluded_inv_b_ * axes_b_;
-  speed_gain_.resize(n);
+  speed_gain_.resize(count);
   for (std::size_t k = 0; k < n; ++k) {
+    const auto i = static_cast<Eigen::Index>(k);
     const Vec3& a = params_.wheels[k].axis_b;
-    speed_gain_[k] = 1.0 / wheel_inertia_[k] + a.dot(inertia_spin_excluded_inv_b_ * a);
+    speed_gain_[i] = 1.0 / wheel_inertia_[i] + a.dot(inertia_spin_excluded_inv_b_ * a);
   }
   noise_stream_seed_ = Random(params_.seed, "dynamics.torque_noise").nextU64();
+  gravity_coefficient_ = orbit_.gravityGradientCoefficient();
+  const double half_step_angle = 0.5 * orbit_.meanMotion() * dt_;  // [rad] n h / 2
+  cos_half_step_ = std::cos(half_step_angle);
+  sin_half_step_ = std::sin(half_step_angle);
+  cos_step_ = std::cos(2.0 * half_step_angle);
+  sin_step_ = std::sin(2.0 * half_step_angle);
 
-  for (Rates& r : stage_) r.wheel_accel.assign(n, 0.0);
-  stage_wheel_speed_.assign(n, 0.0);
-  held_.motor_torque.assign(n, 0.0);
   state_.wheel_speed.assign(n, 0.0);
   state_.command_wheel_torque.assign(n, 0.0);
 }
@@ -356,62 +369,90 @@ Vec3 RigidBodyModel::noiseTorque_b(std::int64_t step_count) const {
   return sigma * Vec3(x, y, z);
 }
 
-void RigidBodyModel::computeHeldInputs(HeldInputs& held) const {
-  const std::size_t n = numWheels();
-  for (std::size_t k = 0; k < n; ++k) {
-    const double limit = params_.wheels[k].max_torque;
-    held.motor_torque[k] = std::clamp(state_.command_wheel_torque[k], -limit, limit);
-  }
-  held.torque_control_b = n == 0 ? state_.command_torque_b : Vec3::Zero();
-  held.torque_noise_b = noiseTorque_b(state_.step_count);
-  held.torque_external_b = held.torque_control_b + params_.disturbances.constant_torque_b +
-                           state_.external_torque_b + held.torque_noise_b;
+template <int N>
+struct RigidBodyModel::StageRates {
+  Vec4 q_dot;
+  Vec3 omega_dot;
+  WheelVector<N> wheel_accel;
+};
+
+RigidBodyModel::HeldTorques RigidBodyModel::heldTorques() const {
+  HeldTorques held;
+  held.control_b = numWheels() == 0 ? state_.command_torque_b : Vec3::Zero();
+  held.noise_b = noiseTorque_b(state_.step_count);
+  held.external_b = held.control_b + params_.disturbances.constant_torque_b +
+                    state_.external_torque_b + held.noise_b;
+  return held;
 }
 
-void RigidBodyModel::applySpeedLimits(HeldInputs& held, Rates& rates) const {
+template <int N>
+RigidBodyModel::WheelVector<N> RigidBodyModel::heldMotorTorque() const {
+  const auto n = static_cast<Eigen::Index>(numWheels());
+  WheelVector<N> torque(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const double limit = max_torque_[k];
+    torque[k] = std::clamp(state_.command_wheel_torque[static_cast<std::size_t>(k)], -limit, limit);
+  }
+  return torque;
+}
+
+template <int N>
+void RigidBodyModel::applySpeedLimits(const WheelVector<N>& wheel_speed,
+                                      WheelVector<N>& motor_torque, StageRates<N>& rates) const {
   // The drive's speed limiter: choose each motor torque (within ±max_torque) so that the speed
   // predicted one step ahead, Ω_k + dt Ω̇_k, stays within ±max_speed. Ω̇ is linear in the motor
   // torques, ∂Ω̇_j/∂τ_k = M_jk = δ_jk / Jw_k + a_j·J_s⁻¹a_k, so the rates evaluated with the clipped
   // commands are corrected exactly for every change. The limiter may brake a wheel that the
   // body's own acceleration (other wheels, external torque) would carry past its limit.
-  const std::size_t n = numWheels();
-  for (std::size_t k = 0; k < n; ++k) {
-    const ReactionWheelParams& wheel = params_.wheels[k];
-    const double speed = state_.wheel_speed[k];
+  const auto n = static_cast<Eigen::Index>(numWheels());
+  const Eigen::Map<const Eigen::Matrix<double, 3, N>> axes(axes_b_.data(), 3, n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const ReactionWheelParams& wheel = params_.wheels[static_cast<std::size_t>(k)];
+    const double speed = wheel_speed[k];
     const double gain = speed_gain_[k];  // M_kk
-    const double free_accel = rates.wheel_accel[k] - gain * held.motor_torque[k];
+    const double accel = rates.wheel_accel[k];
+    // Far inside the limit the clamp below cannot bind (kLimiterSkipMargin): skip it. NaN or
+    // infinite values fail this test and take the exact path.
+    const double margin =
+        kLimiterSkipMargin * (wheel.max_speed + std::abs(speed) +
+                              dt_ * (std::abs(accel) + gain * wheel.max_torque));
+    if (std::abs(speed + dt_ * accel) <= wheel.max_speed - margin) continue;
+    const double free_accel = accel - gain * motor_torque[k];
     const double highest = ((wheel.max_speed - speed) / dt_ - free_accel) / gain;
     const double lowest = ((-wheel.max_speed - speed) / dt_ - free_accel) / gain;
-    const double torque = std::clamp(std::clamp(held.motor_torque[k], lowest, highest),
+    const double torque = std::clamp(std::clamp(motor_torque[k], lowest, highest),
                                      -wheel.max_torque, wheel.max_torque);
-    const double change = torque - held.motor_torque[k];
+    const double change = torque - motor_torque[k];
     if (change == 0.0) continue;
-    held.motor_torque[k] = torque;
-    const auto inv_inertia_axis = inv_inertia_axes_b_.col(static_cast<Eigen::Index>(k));
+    motor_torque[k] = torque;
+    const auto inv_inertia_axis = inv_inertia_axes_b_.col(k);
     rates.omega_dot -= inv_inertia_axis * change;
-    for (std::size_t j = 0; j < n; ++j) {
-      rates.wheel_accel[j] +=
-          axes_b_.col(static_cast<Eigen::Index>(j)).dot(inv_inertia_axis) * change;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      rates.wheel_accel[j] += axes.col(j).dot(inv_inertia_axis) * change;
     }
     rates.wheel_accel[k] += change / wheel_inertia_[k];
   }
 }
 
-void RigidBodyModel::evaluate(const Vec3& position_i, const Vec4& q, const Vec3& omega_b,
-                              const double* wheel_speed, const HeldInputs& held, Rates& rates,
-                              Vec3* torque_gravity_b) const {
-  const std::size_t n = numWheels();
+template <int N>
+void RigidBodyModel::evaluate(const Vec3* nadir_i, const Vec4& q, const Vec3& omega_b,
+                              const WheelVector<N>& wheel_speed,
+                              const WheelVector<N>& motor_torque, const Vec3& torque_external_b,
+                              StageRates<N>& rates, Vec3* torque_gravity_b) const {
+  const auto n = static_cast<Eigen::Index>(numWheels());
+  const Eigen::Map<const Eigen::Matrix<double, 3, N>> axes(axes_b_.data(), 3, n);
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> wheel_inertia(wheel_inertia_.data(), n);
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> friction(friction_.data(), n);
   const Mat3& inertia_b = params_.inertia_b;
-  Vec3 h_b = inertia_b * omega_b;      // eq (1)
-  Vec3 rotor_torque_b = Vec3::Zero();  // Σ a_k u_k
-  for (std::size_t k = 0; k < n; ++k) {
-    const auto a = axes_b_.col(static_cast<Eigen::Index>(k));
-    h_b += a * (wheel_inertia_[k] * wheel_speed[k]);
-    rotor_torque_b += a * (held.motor_torque[k] - friction_[k] * wheel_speed[k]);
-  }
-  Vec3 torque_b = held.torque_external_b;
-  if (params_.disturbances.gravity_gradient) {
-    const Vec3 gg_b = gravityGradientTorque_b(orbit_.mu(), position_i, Quaternion(q), inertia_b);
+  // u_k = τ_k − c_k Ω_k, the net axial torque on each rotor.
+  const WheelVector<N> rotor_torque = motor_torque - friction.cwiseProduct(wheel_speed);
+  const Vec3 h_b = inertia_b * omega_b +
+                   axes.lazyProduct(wheel_inertia.cwiseProduct(wheel_speed));  // eq (1)
+  const Vec3 rotor_torque_b = axes.lazyProduct(rotor_torque);                  // Σ a_k u_k
+  Vec3 torque_b = torque_external_b;
+  if (nadir_i != nullptr) {
+    const Vec3 gg_b =
+        gravityGradientTorqueFromNadir_b(gravity_coefficient_, *nadir_i, Quaternion(q), inertia_b);
     torque_b += gg_b;
     if (torque_gravity_b != nullptr) *torque_gravity_b = gg_b;
   } else if (torque_gravity_b != nullptr) {
@@ -419,76 +460,102 @@ void RigidBodyModel::evaluate(const Vec3& position_i, const Vec4& q, const Vec3&
   }
   // J_s ω̇ = τ_ext − ω × h − Σ a_k u_k
   rates.omega_dot = inertia_spin_excluded_inv_b_ * (torque_b - omega_b.cross(h_b) - rotor_torque_b);
-  for (std::size_t k = 0; k < n; ++k) {
-    const auto a = axes_b_.col(static_cast<Eigen::Index>(k));
-    const double u = held.motor_torque[k] - friction_[k] * wheel_speed[k];
-    rates.wheel_accel[k] = u / wheel_inertia_[k] - a.dot(rates.omega_dot);
-  }
+  // Ω̇_k = u_k / Jw_k − a_k·ω̇
+  rates.wheel_accel =
+      rotor_torque.cwiseQuotient(wheel_inertia) - axes.transpose().lazyProduct(rates.omega_dot);
   rates.q_dot = quatRateFromBodyRate(Quaternion(q), omega_b).coeffs();  // q̇ = ½ q ⊗ [ω_b; 0]
-  rates.theta_dot = omega_b;
 }
 
-void RigidBodyModel::step() {
-  const std::size_t n = numWheels();
-  computeHeldInputs(held_);
+template <int N>
+void RigidBodyModel::stepWith() {
+  const auto n = static_cast<Eigen::Index>(numWheels());
+  const HeldTorques held = heldTorques();
+  WheelVector<N> motor_torque = heldMotorTorque<N>();
   const double h = dt_;
-  const double t0 = time();
   const Vec4 q0 = state_.q_ib.coeffs();
   const Vec3 w0 = state_.omega_b;
-  const double* speed0 = state_.wheel_speed.data();
-  double* speed_stage = stage_wheel_speed_.data();
+  const WheelVector<N> speed0 =
+      Eigen::Map<const Eigen::Matrix<double, N, 1>>(state_.wheel_speed.data(), n);
+
+  // Orbit nadir at the stage times t0, t0 + h/2 (stages 2 and 3) and t0 + h: cos/sin at t0 and
+  // the angle-addition formulas with the constant n h/2 and n h (each result within a few ulp of
+  // its own sincos; nothing accumulates from step to step).
+  Vec3 nadir_i[3];
+  const Vec3* nadir[3] = {nullptr, nullptr, nullptr};
+  if (params_.disturbances.gravity_gradient) {
+    double c0 = 1.0, s0 = 0.0;
+    orbit_.argumentOfLatitude(time(), &c0, &s0);
+    nadir_i[0] = orbit_.nadirFromAngle_i(c0, s0);
+    nadir_i[1] = orbit_.nadirAhead_i(c0, s0, cos_half_step_, sin_half_step_);
+    nadir_i[2] = orbit_.nadirAhead_i(c0, s0, cos_step_, sin_step_);
+    for (int i = 0; i < 3; ++i) nadir[i] = &nadir_i[i];
+  }
 
   // Classical RK4 (stage weights 1/6, 1/3, 1/3, 1/6).
-  // Orbit positions at the stage times t0, t0 + h/2 (stages 2 and 3) and t0 + h.
-  Vec3 position_i[3] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
-  if (params_.disturbances.gravity_gradient) {
-    for (int i = 0; i < 3; ++i) position_i[i] = orbit_.position_i(t0 + 0.5 * i * h);
-  }
-  evaluate(position_i[0], q0, w0, speed0, held_, stage_[0]);
-  if (n > 0) applySpeedLimits(held_, stage_[0]);
-  const double fraction[3] = {0.5, 0.5, 1.0};
-  for (int s = 1; s < 4; ++s) {
-    const Rates& prev = stage_[s - 1];
-    const double c = fraction[s - 1] * h;
-    for (std::size_t k = 0; k < n; ++k) speed_stage[k] = speed0[k] + c * prev.wheel_accel[k];
-    evaluate(position_i[s == 3 ? 2 : 1], q0 + c * prev.q_dot, w0 + c * prev.omega_dot, speed_stage,
-             held_, stage_[s]);
-  }
+  StageRates<N> k1, k2, k3, k4;
+  evaluate<N>(nadir[0], q0, w0, speed0, motor_torque, held.external_b, k1);
+  if (n > 0) applySpeedLimits<N>(speed0, motor_torque, k1);
+  const double c2 = 0.5 * h;
+  const Vec3 w2 = w0 + c2 * k1.omega_dot;
+  evaluate<N>(nadir[1], q0 + c2 * k1.q_dot, w2, speed0 + c2 * k1.wheel_accel, motor_torque,
+              held.external_b, k2);
+  const Vec3 w3 = w0 + c2 * k2.omega_dot;
+  evaluate<N>(nadir[1], q0 + c2 * k2.q_dot, w3, speed0 + c2 * k2.wheel_accel, motor_torque,
+              held.external_b, k3);
+  const Vec3 w4 = w0 + h * k3.omega_dot;
+  evaluate<N>(nadir[2], q0 + h * k3.q_dot, w4, speed0 + h * k3.wheel_accel, motor_torque,
+              held.external_b, k4);
+
   const double w6 = h / 6.0;
-  const Rates& k1 = stage_[0];
-  const Rates& k2 = stage_[1];
-  const Rates& k3 = stage_[2];
-  const Rates& k4 = stage_[3];
   Vec4 q1 = q0 + w6 * (k1.q_dot + 2.0 * k2.q_dot + 2.0 * k3.q_dot + k4.q_dot);
   if (params_.normalize_quaternion) q1.normalize();
   state_.q_ib = Quaternion(q1);
   state_.omega_b =
       w0 + w6 * (k1.omega_dot + 2.0 * k2.omega_dot + 2.0 * k3.omega_dot + k4.omega_dot);
-  state_.theta_b += w6 * (k1.theta_dot + 2.0 * k2.theta_dot + 2.0 * k3.theta_dot + k4.theta_dot);
-  for (std::size_t k = 0; k < n; ++k) {
-    state_.wheel_speed[k] += w6 * (k1.wheel_accel[k] + 2.0 * k2.wheel_accel[k] +
-                                   2.0 * k3.wheel_accel[k] + k4.wheel_accel[k]);
-  }
+  state_.theta_b += w6 * (w0 + 2.0 * w2 + 2.0 * w3 + w4);  // θ̇_b = ω_b at each stage
+  Eigen::Map<Eigen::Matrix<double, N, 1>>(state_.wheel_speed.data(), n) =
+      speed0 + w6 * (k1.wheel_accel + 2.0 * k2.wheel_accel + 2.0 * k3.wheel_accel + k4.wheel_accel);
   ++state_.step_count;
+}
+
+void RigidBodyModel::step() {
+  switch (numWheels()) {
+    case 3:
+      stepWith<3>();
+      break;
+    case 4:
+      stepWith<4>();
+      break;
+    default:
+      stepWith<Eigen::Dynamic>();
+      break;
+  }
 }
 
 void RigidBodyModel::advance(std::int64_t steps) {
   for (std::int64_t i = 0; i < steps; ++i) step();
 }
 
-Truth RigidBodyModel::truth() const {
+template <int N>
+Truth RigidBodyModel::truthWith() const {
   const std::size_t n = numWheels();
-  HeldInputs held;
-  held.motor_torque.assign(n, 0.0);
-  computeHeldInputs(held);
-  Rates rates;
-  rates.wheel_accel.assign(n, 0.0);
+  const auto count = static_cast<Eigen::Index>(n);
+  const HeldTorques held = heldTorques();
+  WheelVector<N> motor_torque = heldMotorTorque<N>();
+  const WheelVector<N> speed =
+      Eigen::Map<const Eigen::Matrix<double, N, 1>>(state_.wheel_speed.data(), count);
+  StageRates<N> rates;
   Vec3 gravity_b;
   const double t = time();
-  const Vec3 position_i = orbit_.position_i(t);
-  evaluate(position_i, state_.q_ib.coeffs(), state_.omega_b, state_.wheel_speed.data(), held, rates,
-           &gravity_b);
-  applySpeedLimits(held, rates);
+  // The same nadir as the next step's first stage (so alpha_b is that stage's ω̇); the position
+  // from the same cos/sin is bit-identical to orbit_.position_i(t).
+  double cos_u = 1.0, sin_u = 0.0;
+  orbit_.argumentOfLatitude(t, &cos_u, &sin_u);
+  const Vec3 nadir_i = orbit_.nadirFromAngle_i(cos_u, sin_u);
+  const Vec3* nadir = params_.disturbances.gravity_gradient ? &nadir_i : nullptr;
+  evaluate<N>(nadir, state_.q_ib.coeffs(), state_.omega_b, speed, motor_torque, held.external_b,
+              rates, &gravity_b);
+  if (n > 0) applySpeedLimits<N>(speed, motor_torque, rates);
 
   Truth out;
   out.step_count = state_.step_count;
@@ -496,20 +563,20 @@ Truth RigidBodyModel::truth() const {
   out.q_ib = state_.q_ib.canonical();
   out.omega_b = state_.omega_b;
   out.alpha_b = rates.omega_dot;
-  out.torque_control_b = held.torque_control_b;
+  out.torque_control_b = held.control_b;
   out.torque_disturbance_b = gravity_b + params_.disturbances.constant_torque_b +
-                             state_.external_torque_b + held.torque_noise_b;
+                             state_.external_torque_b + held.noise_b;
   out.wheel_speed = state_.wheel_speed;
-  out.wheel_torque = held.motor_torque;
+  out.wheel_torque.assign(motor_torque.data(), motor_torque.data() + n);
   out.h_total_b = params_.inertia_b * state_.omega_b;
   double rotor_energy = 0.0;
-  for (std::size_t k = 0; k < n; ++k) {
-    const Vec3 a = axes_b_.col(static_cast<Eigen::Index>(k));
-    const double speed = state_.wheel_speed[k];
-    out.torque_control_b -= a * held.motor_torque[k];
-    out.torque_friction_b += a * (friction_[k] * speed);
-    out.h_total_b += a * (wheel_inertia_[k] * speed);
-    const double rotor_momentum = wheel_inertia_[k] * (a.dot(state_.omega_b) + speed);  // g_k
+  for (Eigen::Index k = 0; k < count; ++k) {
+    const Vec3 a = axes_b_.col(k);
+    const double wheel_speed = speed[k];
+    out.torque_control_b -= a * motor_torque[k];
+    out.torque_friction_b += a * (friction_[k] * wheel_speed);
+    out.h_total_b += a * (wheel_inertia_[k] * wheel_speed);
+    const double rotor_momentum = wheel_inertia_[k] * (a.dot(state_.omega_b) + wheel_speed);  // g_k
     out.h_wheels_b += a * rotor_momentum;
     rotor_energy += 0.5 * rotor_momentum * rotor_momentum / wheel_inertia_[k];
   }
@@ -518,8 +585,19 @@ Truth RigidBodyModel::truth() const {
   out.kinetic_energy = 0.5 * state_.omega_b.dot(body_momentum_b) + rotor_energy;
   out.h_total_i = state_.q_ib.rotate(out.h_total_b);
   out.theta_b = state_.theta_b;
-  out.position_i = position_i;
+  out.position_i = orbit_.positionFromAngle_i(cos_u, sin_u);
   return out;
+}
+
+Truth RigidBodyModel::truth() const {
+  switch (numWheels()) {
+    case 3:
+      return truthWith<3>();
+    case 4:
+      return truthWith<4>();
+    default:
+      return truthWith<Eigen::Dynamic>();
+  }
 }
 
 }  // namespace attsim::dynamics

@@ -44,6 +44,9 @@
 
 namespace attsim::dynamics {
 
+// The message carries num_wheels as int8.
+inline constexpr int kMaxWheelCount = 127;
+
 struct ReactionWheelParams {
   Vec3 axis_b = Vec3::UnitX();    // [-] spin axis, body frame (unit within 1e-3; normalised)
   double inertia = 0.01;          // [kg m^2] rotor inertia about its spin axis
@@ -155,25 +158,35 @@ class RigidBodyModel {
   Truth truth() const;
 
  private:
-  struct Rates {  // time derivative of the integrated state
-    Vec4 q_dot = Vec4::Zero();
-    Vec3 omega_dot = Vec3::Zero();
-    Vec3 theta_dot = Vec3::Zero();
-    std::vector<double> wheel_accel;
-  };
-  struct HeldInputs {                       // constant over one step (zero-order hold)
-    std::vector<double> motor_torque;       // [N m] after torque and speed limits
-    Vec3 torque_external_b = Vec3::Zero();  // [N m] all external except gravity gradient
-    Vec3 torque_control_b = Vec3::Zero();   // [N m] the ideal-actuator part of it
-    Vec3 torque_noise_b = Vec3::Zero();     // [N m]
+  // The step's kernels are instantiated per wheel count (N = 3 and 4 fixed, Eigen::Dynamic for any
+  // other count): fixed-size Eigen vectors on the stack, so a step never touches the heap, and
+  // the 3 x N products unroll and vectorise for the common wheel sets.
+  template <int N>
+  using WheelVector = Eigen::Matrix<double, N, 1, 0, (N == Eigen::Dynamic ? kMaxWheelCount : N), 1>;
+  template <int N>
+  struct StageRates;  // time derivative of (q, ω, Ω) at one RK4 stage (θ̇_b = ω_b)
+  struct HeldTorques {                      // constant over one step (zero-order hold)
+    Vec3 external_b = Vec3::Zero();         // [N m] all external except gravity gradient
+    Vec3 control_b = Vec3::Zero();          // [N m] the ideal-actuator part of it
+    Vec3 noise_b = Vec3::Zero();            // [N m]
   };
 
-  void computeHeldInputs(HeldInputs& held) const;
-  void applySpeedLimits(HeldInputs& held, Rates& rates_now) const;
+  HeldTorques heldTorques() const;
   Vec3 noiseTorque_b(std::int64_t step_count) const;
-  void evaluate(const Vec3& position_i, const Vec4& q, const Vec3& omega_b,
-                const double* wheel_speed, const HeldInputs& held, Rates& rates,
+  template <int N>
+  WheelVector<N> heldMotorTorque() const;  // [N m] commands clipped to ±max_torque
+  template <int N>
+  void evaluate(const Vec3* nadir_i, const Vec4& q, const Vec3& omega_b,
+                const WheelVector<N>& wheel_speed, const WheelVector<N>& motor_torque,
+                const Vec3& torque_external_b, StageRates<N>& rates,
                 Vec3* torque_gravity_b = nullptr) const;
+  template <int N>
+  void applySpeedLimits(const WheelVector<N>& wheel_speed, WheelVector<N>& motor_torque,
+                        StageRates<N>& rates) const;
+  template <int N>
+  void stepWith();
+  template <int N>
+  Truth truthWith() const;
   void checkSizes(const State& state) const;
 
   Params params_;
@@ -181,17 +194,18 @@ class RigidBodyModel {
   std::int64_t step_us_;
   double dt_;                                        // [s] step_us_ × 1e-6
   Eigen::Matrix<double, 3, Eigen::Dynamic> axes_b_;  // columns a_k
-  std::vector<double> wheel_inertia_;                // Jw_k
-  std::vector<double> friction_;                     // c_k
-  std::vector<double> speed_gain_;  // ∂Ω̇_k/∂τ_k = 1/Jw_k + a_kᵀ J_s⁻¹ a_k, for the speed limit
+  Eigen::VectorXd wheel_inertia_;                    // Jw_k
+  Eigen::VectorXd friction_;                         // c_k
+  Eigen::VectorXd max_torque_;                       // [N m] per wheel
+  Eigen::VectorXd speed_gain_;  // ∂Ω̇_k/∂τ_k = 1/Jw_k + a_kᵀ J_s⁻¹ a_k, for the speed limit
   Mat3 inertia_spin_excluded_inv_b_;                             // J_s⁻¹
   Eigen::Matrix<double, 3, Eigen::Dynamic> inv_inertia_axes_b_;  // columns J_s⁻¹ a_k
   std::uint64_t noise_stream_seed_;
+  // Orbit at the RK4 stage times t, t + h/2, t + h: one sincos at t, then exact angle additions
+  // with these constants (cos/sin of n h/2 and n h).
+  double gravity_coefficient_ = 0.0;  // [1/s^2] 3 μ / r³
+  double cos_half_step_ = 1.0, sin_half_step_ = 0.0, cos_step_ = 1.0, sin_step_ = 0.0;
   State state_;
-  // Scratch for step(), sized once so that stepping never allocates.
-  Rates stage_[4];
-  std::vector<double> stage_wheel_speed_;
-  HeldInputs held_;
 };
 
 }  // namespace attsim::dynamics

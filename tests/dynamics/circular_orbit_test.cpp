@@ -65,6 +65,33 @@ TEST(CircularOrbit, PlaneMatchesInclinationAndNodeAndVelocityIsTheDerivative) {
   EXPECT_LT(std::abs(orbit.position_i(100.0).dot(orbit.orbitNormal_i())), 1e-6);
 }
 
+TEST(CircularOrbit, NadirAheadByAngleAdditionMatchesTheDirectEvaluationToRounding) {
+  // The truth model evaluates the nadir at t + h/2 and t + h by angle addition from u(t); it must
+  // agree with the direct −r_i/r at those times to rounding, at any time of a long run (the
+  // error of each call is its own: nothing accumulates).
+  const CircularOrbit orbit(sunSynchronousLike());
+  // A few ulp of the products (~1e-16 each), plus what rounding u = phase + n t and t + offset
+  // costs either way: a few ulp of u (u < 20 rad here) — ~1e-14 in all.
+  constexpr double kAngleAdditionRounding = 1e-14;
+  const double h = 0.001;  // [s] the default step
+  const double offsets[2] = {0.5 * h, h};
+  Random rng(5, "test.nadir_ahead");
+  for (int trial = 0; trial < 2000; ++trial) {
+    const double t = rng.uniform(0.0, 1e4);  // [s] ~3 hours: a long run
+    double c = 0.0, s = 0.0;
+    orbit.argumentOfLatitude(t, &c, &s);
+    // position_i is positionFromAngle_i of the same cos/sin: identical.
+    EXPECT_EQ(orbit.positionFromAngle_i(c, s), orbit.position_i(t));
+    for (double offset : offsets) {
+      const double delta = orbit.meanMotion() * offset;
+      const Vec3 ahead = orbit.nadirAhead_i(c, s, std::cos(delta), std::sin(delta));
+      const Vec3 direct = -orbit.position_i(t + offset) / orbit.radius();
+      EXPECT_LT((ahead - direct).norm(), kAngleAdditionRounding) << "t = " << t;
+      EXPECT_NEAR(ahead.norm(), 1.0, kAngleAdditionRounding);
+    }
+  }
+}
+
 TEST(GravityGradient, ModelTorqueEqualsThreeMuOverRCubedNCrossJN) {
   Params p;  // DESIGN.md default body (products of inertia), gravity gradient only
   p.orbit = sunSynchronousLike();
