@@ -12,6 +12,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <mutex>
+#include <unordered_map>
 
 namespace attsim {
 namespace {
@@ -23,6 +25,67 @@ constexpr const char* kHeartbeatChannel = "HEARTBEAT";
 // heartbeat or resend deadlines.
 constexpr int kMaxMessagesPerSpin = 1000;
 constexpr double kLogIntervalS = 1.0;  // [s] at most one log line per key per second
+
+// A new publisher_id on a newest_publisher_only channel retires the stream followed so far (a
+// restart). A restart resumes at or before the simulation time it left (the dynamics from its
+// checkpoint, the others from the inputs they hear), so one whose first message is far AHEAD of
+// every simulation time this node has seen is not a restart but a forged or corrupt datagram
+// (issue 10): it is rejected, not sequenced, and the real stream stays. The lead allowed: 10 s,
+// plus twice the wall time since that newest time was seen (realtime: a restart takes wall time,
+// during which simulation time goes on at 1x).
+constexpr std::int64_t kRestartMaxLeadUs = 10'000'000;  // [us]
+constexpr double kRestartLeadPerWallS = 2.0;             // [s sim / s wall]
+
+// Newest header.sim_utime each node has sequenced on its newest_publisher_only subscriptions,
+// and when (monotonic s). Kept here, keyed by node, so that this check did not change
+// core/lcm_node.hpp (which every target includes) in the middle of a session; it belongs in
+// LcmNode's members when the header changes next.
+struct SimTimeSeen {
+  std::int64_t sim_utime = -1;
+  double wall_s = 0.0;
+};
+std::mutex g_sim_seen_mutex;
+std::unordered_map<const void*, SimTimeSeen> g_sim_seen;
+
+SimTimeSeen simTimeSeen(const void* node) {
+  std::lock_guard<std::mutex> lock(g_sim_seen_mutex);
+  auto found = g_sim_seen.find(node);
+  return found == g_sim_seen.end() ? SimTimeSeen{} : found->second;
+}
+
+void noteSimTimeSeen(const void* node, std::int64_t sim_utime, double now_s) {
+  std::lock_guard<std::mutex> lock(g_sim_seen_mutex);
+  SimTimeSeen& seen = g_sim_seen[node];
+  if (sim_utime > seen.sim_utime) seen = SimTimeSeen{sim_utime, now_s};
+}
+
+// header.sim_utime read off the wire: every attsim message opens with header_t (int64 utime,
+// sim_utime, seq, publisher_id; big-endian) after the 8-byte fingerprint (tests/faults/
+// node_gate_test checks this for every type). False when the datagram is too short.
+bool wireHeaderSimUtime(const lcm::ReceiveBuffer& rbuf, std::int64_t* sim_utime) {
+  constexpr std::size_t kOffset = 8 + 8;
+  if (rbuf.data == nullptr || rbuf.data_size < kOffset + 8) return false;
+  const auto* bytes = static_cast<const std::uint8_t*>(rbuf.data) + kOffset;
+  std::uint64_t value = 0;
+  for (int i = 0; i < 8; ++i) value = (value << 8) | bytes[i];
+  *sim_utime = static_cast<std::int64_t>(value);
+  return true;
+}
+
+// True unless sim_utime is too far ahead to be a restart's first message: ahead of the node's own
+// simulation time (setSimUtime: "now" for this process) by more than the fixed lead, and ahead of
+// the newest time it sequenced by more than the lead plus its growth with wall time.
+bool plausibleRestartTime(const void* node, std::int64_t own_sim_utime, std::int64_t sim_utime) {
+  constexpr double kLeadS = static_cast<double>(kRestartMaxLeadUs) * 1e-6;
+  const auto leadS = [sim_utime](std::int64_t from) {
+    return (static_cast<double>(sim_utime) - static_cast<double>(from)) * 1e-6;
+  };
+  if (leadS(own_sim_utime) <= kLeadS) return true;
+  const SimTimeSeen seen = simTimeSeen(node);
+  if (seen.sim_utime < 0) return true;  // nothing sequenced yet: nothing to compare with
+  return leadS(seen.sim_utime) <=
+         kLeadS + kRestartLeadPerWallS * std::max(0.0, monotonicNow() - seen.wall_s);
+}
 
 // Process-wide: SIGINT/SIGTERM set the flag and write a byte to the pipe, which every node's
 // ppoll also watches. (The signal may land on LCM's receive thread, so a flag alone would only
@@ -120,6 +183,10 @@ LcmNode::LcmNode(NodeConfig config)
 }
 
 LcmNode::~LcmNode() {
+  {
+    std::lock_guard<std::mutex> lock(g_sim_seen_mutex);
+    g_sim_seen.erase(this);
+  }
   for (int& fd : wake_pipe_) {
     if (fd >= 0) close(fd);
     fd = -1;
@@ -186,6 +253,16 @@ void LcmNode::handleDatagram(detail::SubscriptionBase& subscription, const lcm::
       return;
     }
     if (info.publisher_id > current_id) {
+      std::int64_t sim_utime = 0;
+      if (wireHeaderSimUtime(rbuf, &sim_utime) && !plausibleRestartTime(this, sim_utime_, sim_utime)) {
+        countRejected(channel,
+                      fmt::format("publisher_id {} would replace publisher_id {} (a restart), but "
+                                  "its header.sim_utime {} is far ahead of every simulation time "
+                                  "seen (newest {}): not a restart, not sequenced",
+                                  info.publisher_id, current_id, sim_utime,
+                                  std::max(simTimeSeen(this).sim_utime, sim_utime_)));
+        return;
+      }
       auto old = streams.find({channel, current_id});
       if (old != streams.end()) {
         if (!old->second.held.empty()) {
@@ -230,6 +307,10 @@ void LcmNode::handleDatagram(detail::SubscriptionBase& subscription, const lcm::
   if (info.seq < stream.next_seq || stream.held.count(info.seq) != 0) {
     ++counters_.duplicates;
     return;
+  }
+  if (options.newest_publisher_only && pending.invalid_content.empty()) {
+    std::int64_t sim_utime = 0;
+    if (wireHeaderSimUtime(rbuf, &sim_utime)) noteSimTimeSeen(this, sim_utime, monotonicNow());
   }
   if (options.delivery == Delivery::Latest) {
     stream.next_seq = info.seq + 1;
@@ -462,6 +543,15 @@ std::int64_t LcmNode::publishEncoded(const std::string& full_channel, History& h
     if (rateLimited("publish:" + full_channel, &suppressed)) {
       spdlog::warn("publish on {} failed (seq {}); kept for resend", full_channel, seq);
     }
+  }
+  if (internal) {
+    // Heartbeats and resend requests are never asked for again (the logger re-requests only
+    // scheduled channels, nothing else asks), so none is kept: keeping them grew every process
+    // by up to history_depth payloads per channel, one heartbeat per second of wall time and one
+    // per resend request (the 24 h soak's "memory growth", ~200 B each; heaptrack, issue 10).
+    // A resend request for them finds nothing held (counted resend_unavailable).
+    history.first_seq = history.next_seq;
+    return seq;
   }
   if (history.payloads.empty()) history.first_seq = seq;
   history.payloads.push_back(std::move(bytes));

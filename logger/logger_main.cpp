@@ -63,7 +63,8 @@ class Recorder {
         options_(options),
         writer_(output, static_cast<std::int64_t>(options.split_mb * 1024.0 * 1024.0),
                 new_segment),
-        tracker_(/*owed_from_seq0=*/lockstep) {}
+        tracker_(/*owed_from_seq0=*/lockstep),
+        lockstep_(lockstep) {}
 
   void writeScenarioEvent(const attsim::Scenario& scenario, const std::string& run_id) {
     attsim::scenario_t event{};
@@ -236,7 +237,7 @@ class Recorder {
     // channels collide and say nothing about loss; they are written as they come.
     attsim::logger::PayloadHeader header;
     if (attsim::logger::peekAttsimHeader(rbuf.data, rbuf.data_size, &header) &&
-        attsim::logger::isScheduledType(header.fingerprint)) {
+        attsim::logger::isScheduledType(header.fingerprint) && sequenced(header.publisher_id)) {
       const auto verdict = tracker_.observe(channel, header.publisher_id, header.seq,
                                             header.sim_utime, /*scheduled=*/true);
       // A resent copy (or a duplicate datagram) of a seq already on disk is not written twice.
@@ -257,6 +258,17 @@ class Recorder {
         complete - last_reported_complete_ >= attsim::secondsToMicros(options_.progress_step_s)) {
       flushAndReport();
     }
+  }
+
+  // Lockstep publisher ids are --instance numbers (1 + restarts; protocol.md): a scheduled message
+  // with any other id is no attsim process's (forged or corrupt; issue 10). It is written like
+  // everything else but not sequenced: a resend request names a channel, not a publisher, so its
+  // "holes" were re-requested from the real owner, which republished its whole history every
+  // 20 ms per forged stream (a resend storm that drowned a flooded lockstep run: 4.6 M UDP drops
+  // in 5 s), and its incompleteness held LOG_PROGRESS back.
+  bool sequenced(std::int64_t publisher_id) const {
+    constexpr std::int64_t kMaxLockstepInstance = 1'000'000;
+    return !lockstep_ || (publisher_id >= 1 && publisher_id <= kMaxLockstepInstance);
   }
 
   // One resend request per hole (at most kMaxRangesPerRequest, front first).
@@ -316,6 +328,7 @@ class Recorder {
   LoggerOptions options_;
   attsim::logger::LogFileWriter writer_;
   SequenceTracker tracker_;
+  bool lockstep_ = false;  // lockstep: publisher ids are --instance numbers
   std::map<SequenceTracker::Key, HoleState> holes_;
   std::int64_t last_reported_complete_ = -1;
   bool write_failed_ = false;            // a write or flush failed (disk full): nothing more is written

@@ -35,6 +35,21 @@ constexpr double kRestartSettleS = 0.2;  // [s]
 // ... and samples only the newest kRestartWindowUs of it: more than one control period plus
 // the star tracker's exposure period and latency, which is what the controller can still need.
 constexpr SimMicros kRestartWindowUs = 2'000'000;  // [us]
+// A truth instant further ahead of the newest one than the dynamics can have gone since is not
+// real (a forged or corrupt header.sim_utime, issue 10): the sampler owes one sample per instant
+// it skips, so acting on it would compute and publish one stale sample per instant up to it
+// (unbounded time, memory and traffic from one datagram). The lead allowed is a fixed part plus
+// a part that grows with the wall time since the newest truth, so a real jump is never locked
+// out: its allowance grows until it is taken.
+//  - realtime: simulation time follows the wall clock; after a lag the dynamics catches up at
+//    most 1 s (its re-anchoring bound, kMaxLagS in dynamics_main.cpp), so 1 s + 2x the silence.
+//  - lockstep: truth is delivered in seq order, one truth period after the other; a larger step
+//    follows only truth given up as lost (more than max_held behind a gap), so the bound is loose:
+//    60 s + 1000x the silence (faster than any lockstep run here, 94x measured: README).
+constexpr SimMicros kRealtimeMaxLeadUs = 1'000'000;  // [us]
+constexpr double kRealtimeLeadPerWallS = 2.0;        // [s sim / s wall]
+constexpr SimMicros kLockstepMaxLeadUs = 60'000'000;  // [us]
+constexpr double kLockstepLeadPerWallS = 1000.0;      // [s sim / s wall]
 
 }  // namespace
 
@@ -85,6 +100,22 @@ void runSensorProcess(LcmNode& node, const SensorProcessConfig& config,
       kTruthChannel,
       [&](const attitude_truth_t& truth, const RxInfo& info) {
         const SimMicros t = truth.header.sim_utime;
+        if (have_truth && t > last_truth_sim) {
+          const double silence_s = monotonicNow() - last_truth_wall_s;
+          const double lead_s = microsToSeconds(t - last_truth_sim);
+          const double allowed_s =
+              lockstep ? microsToSeconds(kLockstepMaxLeadUs) + kLockstepLeadPerWallS * silence_s
+                       : microsToSeconds(kRealtimeMaxLeadUs) + kRealtimeLeadPerWallS * silence_s;
+          if (lead_s > allowed_s) {
+            node.countRejected(
+                info.channel,
+                fmt::format("header.sim_utime {} is {:.3f} s ahead of the newest truth (sim t = "
+                            "{:.3f} s, {:.3f} s of wall time ago; at most {:.3f} s possible): "
+                            "not sampled",
+                            t, lead_s, microsToSeconds(last_truth_sim), silence_s, allowed_s));
+            return;
+          }
+        }
         const std::string problem = truthProblem(truth, config.truth);
         if (!problem.empty()) {
           node.countRejected(info.channel, problem);

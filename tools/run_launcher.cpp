@@ -531,14 +531,23 @@ int runSimulation(const RunOptions& options) {
   for (const std::string& channel : heartbeat_channels) {
     node.lcm().subscribeFunction(channel, &HeartbeatSink::onMessage, &heartbeat_sink);
   }
+  // Truth from the newest publisher only: LcmNode then refuses a "restart" whose first message
+  // is far ahead of the run (a forged far-future ATT_TRUTH would end the run early; issue 10).
+  SubscribeOptions truth_options;
+  truth_options.newest_publisher_only = true;
   for (Craft& craft : crafts) {
     Craft* target = &craft;
     node.subscribe<attitude_truth_t>(
-        craft.rel_prefix + "ATT_TRUTH", [target](const attitude_truth_t& truth, const RxInfo&) {
+        craft.rel_prefix + "ATT_TRUTH",
+        [target](const attitude_truth_t& truth, const RxInfo&) {
           target->sim_utime = std::max(target->sim_utime, truth.header.sim_utime);
-        });
+        },
+        truth_options);
   }
   node.subscribe<log_progress_t>("LOG_PROGRESS", [&](const log_progress_t& msg, const RxInfo&) {
+    // Nothing can be logged before it is published: progress beyond the truth heard is forged or
+    // corrupt (it would skip the wait for the logger at the end). The logger repeats it.
+    if (msg.complete_sim_utime > simUtime()) return;
     log_complete_utime = std::max(log_complete_utime, msg.complete_sim_utime);
   });
   // A fleet shares one logger on run.prefix while each spacecraft's processes listen on their

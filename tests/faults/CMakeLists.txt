@@ -17,6 +17,25 @@ attsim_add_netns_test(NAME Faults.HostileInputIsCountedAndNeverApplied
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hostile_input_test.sh $<TARGET_FILE:attsim>
           $<TARGET_FILE:attsim-test-hostile-flooder>
   TIMEOUT 120 LABELS faults)
+# The same flooder during a LOCKSTEP run: counted, and the truth byte-identical to an unflooded run.
+attsim_add_netns_test(NAME Faults.HostileInputInLockstepLeavesTheTruthByteIdentical
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hostile_lockstep_test.sh $<TARGET_FILE:attsim>
+          $<TARGET_FILE:attsim-test-hostile-flooder>
+  TIMEOUT 120 LABELS faults)
+# A far-future ATT_TRUTH from the followed publisher: the real sensors reject it and go on.
+add_executable(faults_hostile_far_future_tests hostile_far_future_test.cpp)
+target_link_libraries(faults_hostile_far_future_tests
+  PRIVATE attsim_node GTest::gtest_main PkgConfig::LCM attsim_warnings)
+target_compile_definitions(faults_hostile_far_future_tests PRIVATE
+  ATTSIM_GYRO_PROGRAM="$<TARGET_FILE:attsim-gyro>"
+  ATTSIM_STAR_TRACKER_PROGRAM="$<TARGET_FILE:attsim-star-tracker>")
+add_dependencies(faults_hostile_far_future_tests attsim-gyro attsim-star-tracker)
+foreach(case Gyro_lockstep Gyro_realtime StarTracker_lockstep StarTracker_realtime)
+  attsim_add_netns_test(NAME Faults.FarFutureTruth.${case}
+    COMMAND faults_hostile_far_future_tests
+            --gtest_filter=Sensors/FarFutureTruth.IsRejectedAndCountedAndTheSensorGoesOnWithTheRealTruth/${case}
+    TIMEOUT 60 LABELS faults)
+endforeach()
 # Disk full while logging: the logger on a small tmpfs in the test's own mount namespace. The
 # tests drive `attsim run`, which finds the processes next to itself in the build tree.
 foreach(clock lockstep realtime)

@@ -14,6 +14,11 @@
 //   huge        the right type, every double +-1e300, counters near 2^62,
 //               from publisher ids below any real one (see README "Limits
 //               and faults": a forged newer publisher_id is a restart)     -> never applied
+//   farfuture   the right type, well formed, header.sim_utime (and the
+//               type's own time: valid_from, exposure, complete, step) ~31
+//               years ahead, from a publisher id above every real one (it
+//               would be taken as a restart): ATT_TRUTH, GYRO, STAR_TRACKER,
+//               ACTUATOR_CMD, LOG_PROGRESS, SIM_CONTROL                     -> rejected
 // Headers of the first five kinds carry random publisher_id, seq and sim_utime.
 // Then, after the counts are taken, resend storms: requests for the whole history of ATT_TRUTH and
 // GYRO with last_seq = INT64_MAX (the owners republish, the receivers drop the copies).
@@ -82,8 +87,11 @@ std::int64_t udpReceiveBufferErrors() {
   return result;
 }
 
-enum Kind { kRandom, kTruncated, kTrailing, kLength, kNonFinite, kHuge, kKindCount };
-const char* kKindNames[] = {"random", "truncated", "trailing", "length", "nonfinite", "huge"};
+enum Kind { kRandom, kTruncated, kTrailing, kLength, kNonFinite, kHuge, kFarFuture, kKindCount };
+const char* kKindNames[] = {"random",    "truncated", "trailing", "length",
+                            "nonfinite", "huge",      "farfuture"};
+// [us] ~31.7 years: a multiple of every truth period, so only its distance from now is wrong.
+constexpr std::int64_t kFarFutureUs = 1'000'000'000'000'000;
 
 // Fills every field of a message through visitFields (the fields are the object's own members,
 // so writing through them is legal). Modes: plausible small values, or huge ones.
@@ -153,6 +161,7 @@ struct ChannelStats {
   std::int64_t undecodable = 0;  // random, truncated, trailing, length
   std::int64_t invalid = 0;      // nonfinite (decoded, content rejected)
   std::int64_t huge = 0;
+  std::int64_t far_future = 0;  // farfuture (decoded, rejected for its time)
 };
 
 class Flooder {
@@ -182,6 +191,45 @@ class Flooder {
       } else if constexpr (std::is_same_v<T, log_progress_t>) {
         msg.complete_sim_utime = -5;  // negative time: the dynamics' handler rejects it
         counted_invalid = true;
+      }
+    }
+    if (kind == kFarFuture) {
+      constexpr bool kTimed =
+          std::is_same_v<T, attitude_truth_t> || std::is_same_v<T, gyro_t> ||
+          std::is_same_v<T, star_tracker_t> || std::is_same_v<T, actuator_command_t> ||
+          std::is_same_v<T, log_progress_t> || std::is_same_v<T, sim_control_t>;
+      if constexpr (!kTimed) {
+        return;  // no simulation time this type is judged by
+      } else {
+        msg.header.sim_utime = kFarFutureUs;
+        // A new id each time: on channels followed for every publisher (LOG_PROGRESS,
+        // SIM_CONTROL) a repeated (id, seq) would be dropped as a duplicate, not judged.
+        msg.header.seq = 0;
+        msg.header.publisher_id = std::numeric_limits<std::int64_t>::max() - ++far_future_ids_;
+        // Otherwise plausible content: unit quaternions, the default wheel count.
+        if constexpr (std::is_same_v<T, attitude_truth_t> || std::is_same_v<T, star_tracker_t>) {
+          msg.q_ib[0] = msg.q_ib[1] = msg.q_ib[2] = 0.0;
+          msg.q_ib[3] = 1.0;
+        }
+        if constexpr (std::is_same_v<T, star_tracker_t>) {
+          msg.q_bs[0] = msg.q_bs[1] = msg.q_bs[2] = 0.0;
+          msg.q_bs[3] = 1.0;
+          msg.exposure_sim_utime = kFarFutureUs;
+          msg.sigma_cross_rad = msg.sigma_roll_rad = 2.4e-5;
+          msg.valid = 1;
+          msg.status = 0;
+        }
+        if constexpr (std::is_same_v<T, gyro_t>) {
+          msg.interval_s = 0.01;
+          msg.valid = 1;
+          msg.status = 0;
+        }
+        if constexpr (std::is_same_v<T, actuator_command_t>) msg.valid_from_sim_utime = kFarFutureUs;
+        if constexpr (std::is_same_v<T, log_progress_t>) msg.complete_sim_utime = kFarFutureUs;
+        if constexpr (std::is_same_v<T, sim_control_t>) {
+          msg.action = sim_control_t::ACTION_STEP;
+          msg.step_sim_utime = std::numeric_limits<std::int64_t>::max();
+        }
       }
     }
     if (kind == kHuge) {
@@ -237,6 +285,9 @@ class Flooder {
       case kHuge:
         ++stats.huge;
         break;
+      case kFarFuture:
+        ++stats.far_future;
+        break;
       case kKindCount:
         break;
     }
@@ -269,6 +320,7 @@ class Flooder {
   std::map<std::string, ChannelStats> stats_;
   std::int64_t sent_[kKindCount] = {};
   std::int64_t storms_ = 0;
+  std::int64_t far_future_ids_ = 0;
 };
 
 struct Heartbeats {
@@ -432,7 +484,7 @@ int main(int argc, char** argv) {
       auto found = flooder.stats().find(channel);
       if (found == flooder.stats().end()) continue;
       want_decode += found->second.undecodable;
-      if (channel != "RESEND") want_rejected += found->second.invalid;
+      if (channel != "RESEND") want_rejected += found->second.invalid + found->second.far_future;
     }
     auto now = heartbeats.latest.find(name);
     auto then = before.find(name);
