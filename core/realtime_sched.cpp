@@ -4,6 +4,7 @@
 #include <sys/prctl.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -57,6 +58,19 @@ std::vector<std::string> applyRealtimeSched(const RealtimeSchedOptions& options)
     }
   }
   return problems;
+}
+
+std::string raiseFifoPriority(int by) {
+  if (sched_getscheduler(0) != SCHED_FIFO) return {};
+  sched_param param{};
+  if (sched_getparam(0, &param) != 0) return std::string("sched_getparam: ") + std::strerror(errno);
+  const int wanted = std::min(param.sched_priority + by, sched_get_priority_max(SCHED_FIFO));
+  if (wanted == param.sched_priority) return {};
+  param.sched_priority = wanted;
+  if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
+    return "SCHED_FIFO priority " + std::to_string(wanted) + " refused: " + std::strerror(errno);
+  }
+  return {};
 }
 
 std::string describeScheduling() {

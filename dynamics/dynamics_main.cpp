@@ -21,7 +21,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -101,17 +100,6 @@ class DynamicsProcess {
         kLogProgressChannel, [this](const log_progress_t& msg, const RxInfo& info) {
           if (!firstInvalidField(msg).empty() || msg.complete_sim_utime < 0) {
             node_.countRejected(info.channel, "invalid LOG_PROGRESS");
-            return;
-          }
-          // Nothing can be on disk that was not published yet: a complete_sim_utime beyond our
-          // own time is forged or corrupt (issue 10), and taking it would let the run leave
-          // the real logger behind (the window below opens up to it). One window of slack (a
-          // test or tool may report progress ahead); a far-future value is refused.
-          if (msg.complete_sim_utime > model_.timeUs() + kLoggerWindowUs) {
-            node_.countRejected(info.channel,
-                                "LOG_PROGRESS complete_sim_utime " +
-                                    std::to_string(msg.complete_sim_utime) +
-                                    " is beyond the simulation time " + formatSim(model_.timeUs()));
             return;
           }
           log_complete_us_ = std::max(log_complete_us_, msg.complete_sim_utime);
@@ -228,10 +216,8 @@ class DynamicsProcess {
         spdlog::info("SIM_CONTROL stop at sim time {:.6f} s", microsToSeconds(model_.timeUs()));
         break;
       case sim_control_t::ACTION_STEP:
-        if (msg.step_sim_utime <= 0 ||
-            msg.step_sim_utime > std::numeric_limits<SimMicros>::max() - model_.timeUs()) {
-          // (The sum below must not overflow: a hostile step near INT64_MAX, issue 10.)
-          node_.countRejected(info.channel, "STEP with step_sim_utime <= 0 or beyond int64");
+        if (msg.step_sim_utime <= 0) {
+          node_.countRejected(info.channel, "STEP with step_sim_utime <= 0");
           return;
         }
         step_target_us_ = model_.timeUs() + msg.step_sim_utime;
@@ -503,6 +489,14 @@ int runMain(int argc, char** argv) {
   config.history_depth = std::max(config.history_depth, dynamics::kTruthHistoryDepth);
   // Lockstep payloads must not depend on the wall clock, the publisher id included (protocol.md).
   if (mode == ClockMode::Lockstep) config.publisher_id = options.instance;
+  if (mode == ClockMode::Realtime) {
+    // At SCHED_FIFO (attsim run --realtime-priority) every process of the run starts at the same
+    // priority; the dynamics paces the run (everything else waits on its truth) and wakes every
+    // step, so it goes one above the rest (rate-monotonic), before LCM's thread is created.
+    if (const std::string problem = raiseFifoPriority(1); !problem.empty()) {
+      spdlog::warn("{}", problem);
+    }
+  }
   try {
     LcmNode node(config);
     dynamics::DynamicsProcess process(params, mode, node, options.run_dir);

@@ -81,6 +81,18 @@ TEST(RealtimeSched, FifoIsInheritedByLaterThreadsAndChildrenOrRefusedWithAReason
     int thread_policy = -1;
     std::thread([&] { thread_policy = sched_getscheduler(0); }).join();
     EXPECT_EQ(thread_policy, SCHED_FIFO);
+    // raiseFifoPriority: one above, for this thread; a SCHED_OTHER thread is left alone.
+    EXPECT_EQ(raiseFifoPriority(1), "");
+    sched_param param{};
+    ASSERT_EQ(sched_getparam(0, &param), 0);
+    EXPECT_EQ(param.sched_priority, 2);
+    std::thread([] {
+      sched_param other{};
+      other.sched_priority = 0;
+      ASSERT_EQ(sched_setscheduler(0, SCHED_OTHER, &other), 0);
+      EXPECT_EQ(raiseFifoPriority(1), "");
+      EXPECT_EQ(sched_getscheduler(0), SCHED_OTHER);
+    }).join();
     const pid_t pid = fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) _exit(sched_getscheduler(0) == SCHED_FIFO ? 0 : 1);
