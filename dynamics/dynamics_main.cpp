@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -100,6 +101,17 @@ class DynamicsProcess {
         kLogProgressChannel, [this](const log_progress_t& msg, const RxInfo& info) {
           if (!firstInvalidField(msg).empty() || msg.complete_sim_utime < 0) {
             node_.countRejected(info.channel, "invalid LOG_PROGRESS");
+            return;
+          }
+          // Nothing can be on disk that was not published yet: a complete_sim_utime beyond our
+          // own time is forged or corrupt (issue 10), and taking it would let the run leave
+          // the real logger behind (the window below opens up to it). One window of slack (a
+          // test or tool may report progress ahead); a far-future value is refused.
+          if (msg.complete_sim_utime > model_.timeUs() + kLoggerWindowUs) {
+            node_.countRejected(info.channel,
+                                "LOG_PROGRESS complete_sim_utime " +
+                                    std::to_string(msg.complete_sim_utime) +
+                                    " is beyond the simulation time " + formatSim(model_.timeUs()));
             return;
           }
           log_complete_us_ = std::max(log_complete_us_, msg.complete_sim_utime);
@@ -216,8 +228,10 @@ class DynamicsProcess {
         spdlog::info("SIM_CONTROL stop at sim time {:.6f} s", microsToSeconds(model_.timeUs()));
         break;
       case sim_control_t::ACTION_STEP:
-        if (msg.step_sim_utime <= 0) {
-          node_.countRejected(info.channel, "STEP with step_sim_utime <= 0");
+        if (msg.step_sim_utime <= 0 ||
+            msg.step_sim_utime > std::numeric_limits<SimMicros>::max() - model_.timeUs()) {
+          // (The sum below must not overflow: a hostile step near INT64_MAX, issue 10.)
+          node_.countRejected(info.channel, "STEP with step_sim_utime <= 0 or beyond int64");
           return;
         }
         step_target_us_ = model_.timeUs() + msg.step_sim_utime;
