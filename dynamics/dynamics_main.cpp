@@ -59,6 +59,15 @@ constexpr double kMaxLagS = 1.0;    // [s] realtime: further behind than this re
 // Logger flow control: the dynamics stays at most this far (sim time) ahead of the logger's
 // LOG_PROGRESS.complete_sim_utime (protocol.md), well inside the 4096-deep resend history.
 constexpr SimMicros kLoggerWindowUs = 2 * kMicrosPerSecond;
+// [s] wall: the window holds from the start of the run (no LOG_PROGRESS yet: nothing is known to
+// be on disk). At its end the dynamics waits this long for the logger's first LOG_PROGRESS; with
+// none it decides no logger runs (processes started by hand with the default scenario) and goes
+// on without flow control until one reports. A running logger reports within milliseconds.
+constexpr double kFirstLogProgressWaitS = 1.0;
+// [s] wall: end of a lockstep run with a logger heard: the dynamics stays (answering resend
+// requests) until LOG_PROGRESS says everything up to the final truth instant is on disk, at most
+// this long; so a run started by hand ends by the same rule as `attsim run` (issue 6).
+constexpr double kLoggerDrainTimeoutS = 5.0;
 constexpr std::size_t kTruthHistoryDepth = 4096;  // [-] payloads kept per channel for resends
 
 enum class ExitCode { kOk = 0, kFailure = 1 };
@@ -147,6 +156,7 @@ class DynamicsProcess {
     node_.setState(heartbeat_t::STATE_RUNNING);
     node_.publishHeartbeat();
     const SimMicros step_us = model_.params().stepUs();
+    run_start_us_ = model_.timeUs();
     anchorClock();
     if (model_.timeUs() % params_.truth_period_us == 0) publishTruth();
     ExitCode code = ExitCode::kOk;
@@ -178,6 +188,7 @@ class DynamicsProcess {
     if (code == ExitCode::kOk && mode_ == ClockMode::Lockstep && !node_.stopRequested()) {
       // A consumer that lost the last datagrams can only ask for them while we are still here.
       node_.spinUntil([this] { return control_stop_; }, kEndGraceS);
+      if (params_.logger_enabled && log_complete_us_ >= 0) waitForLoggerAtEnd();
     }
     finishCheckpointWrite();
     node_.setState(heartbeat_t::STATE_STOPPING, code == ExitCode::kOk ? "done" : "failed");
@@ -287,6 +298,10 @@ class DynamicsProcess {
                               "ACTUATOR_CMD valid from " + formatSim(t), t, /*request=*/true);
       if (!ok) return false;
     }
+    if (params_.logger_enabled && log_complete_us_ < 0 && !logger_silent_ &&
+        t - run_start_us_ > kLoggerWindowUs && !waitForFirstLogProgress(t)) {
+      return false;
+    }
     if (params_.logger_enabled && log_complete_us_ >= 0 &&
         t - log_complete_us_ > kLoggerWindowUs) {
       const bool ok = waitFor([this, t] { return t - log_complete_us_ <= kLoggerWindowUs; },
@@ -295,6 +310,39 @@ class DynamicsProcess {
       if (!ok) return false;
     }
     return !paused_ || waitWhilePaused();
+  }
+
+  // The logger window before any LOG_PROGRESS. Without it the dynamics ran free until the first
+  // one arrived: at full lockstep speed (no controller) 8.7 s of sim time in 18 ms of wall time,
+  // past the sensors' 512-message resend history, so a GYRO datagram the logger lost early could
+  // not be resent and the log kept a gap (issue 6: LoggerProcess.FullSpeedLockstep... failed).
+  // False only on stop.
+  bool waitForFirstLogProgress(SimMicros t) {
+    node_.spinUntil([this] { return log_complete_us_ >= 0 || control_stop_; },
+                    kFirstLogProgressWaitS);
+    if (stopping()) return false;
+    if (log_complete_us_ < 0) {
+      logger_silent_ = true;
+      spdlog::warn(
+          "processes.logger.enabled, but no LOG_PROGRESS within {:.1f} s of wall time at sim time "
+          "{}: running without logger flow control until a logger reports (no logger running? "
+          "then set processes.logger.enabled=false)",
+          kFirstLogProgressWaitS, formatSim(t));
+    }
+    return true;
+  }
+
+  // End of a lockstep run: stay until the logger has everything up to the last truth instant.
+  void waitForLoggerAtEnd() {
+    const SimMicros end_us = last_truth_us_;
+    const bool drained = node_.spinUntil(
+        [this, end_us] { return log_complete_us_ >= end_us || control_stop_; },
+        kLoggerDrainTimeoutS);
+    if (!drained && !stopping()) {
+      spdlog::warn("the logger reported the log complete up to sim time {}, the run ended at {}: "
+                   "the log may miss the end",
+                   formatSim(log_complete_us_), formatSim(end_us));
+    }
   }
 
   bool waitFor(const std::function<bool()>& ready, const std::string& what, SimMicros t,
@@ -381,6 +429,7 @@ class DynamicsProcess {
     }
     node_.publish(kTruthChannel, msg);
     node_.setSimUtime(msg.header.sim_utime);
+    last_truth_us_ = msg.header.sim_utime;
     ++truth_published_;
   }
 
@@ -439,6 +488,9 @@ class DynamicsProcess {
   SimMicros last_instant_seen_us_ = -1;  // newest valid_from received (valid or rejected)
   bool watchdog_tripped_ = false;
   SimMicros log_complete_us_ = -1;  // newest LOG_PROGRESS.complete_sim_utime; -1: none seen
+  bool logger_silent_ = false;      // no LOG_PROGRESS in the first window: flow control off
+  SimMicros run_start_us_ = 0;      // sim time run() started at (0, or the resumed checkpoint)
+  SimMicros last_truth_us_ = -1;    // sim time of the newest truth published
   bool paused_ = false;
   bool control_stop_ = false;
   SimMicros step_target_us_ = -1;  // SIM_CONTROL step: pause again at this sim time

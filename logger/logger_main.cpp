@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -40,7 +41,8 @@ struct LoggerOptions {
   double progress_step_s = 0.1;   // [s sim] also flush + LOG_PROGRESS when complete advances this
   double resend_after_s = 0.005;  // [s wall] lockstep: a hole older than this is re-requested
   double resend_retry_s = 0.020;  // [s wall] between requests for the same hole
-  int resend_max_attempts = 20;   // [-] requests for one hole before it is given up (counted lost)
+  int resend_max_attempts = 20;   // [-] requests for one hole before it is given up (counted lost);
+                                  // lockstep: for half of run.lockstep_timeout (see main)
   int queue_capacity = 100000;    // [-] LCM subscription queue (its default 30 drops bursts)
 };
 
@@ -253,9 +255,12 @@ class Recorder {
         onWriteFailure(error.what());
       }
     }
+    // The first report goes out at once: a lockstep dynamics holds at its window from t = 0
+    // until it hears from the logger (dynamics_main.cpp), whatever --progress-step says.
     const std::int64_t complete = tracker_.completeSimUtime();
     if (complete >= 0 &&
-        complete - last_reported_complete_ >= attsim::secondsToMicros(options_.progress_step_s)) {
+        (last_reported_complete_ < 0 ||
+         complete - last_reported_complete_ >= attsim::secondsToMicros(options_.progress_step_s))) {
       flushAndReport();
     }
   }
@@ -370,6 +375,17 @@ int main(int argc, char** argv) {
     const std::string clock =
         node_options.clock.empty() ? scenario.getString("run.clock") : node_options.clock;
     const bool lockstep = clock == "lockstep";
+    if (lockstep) {
+      // Nothing is lost by waiting in lockstep (the dynamics waits for the log at its window),
+      // so a hole is asked for as long as the others wait for a lost input, up to half of
+      // run.lockstep_timeout (then it is counted lost and the run goes on before the dynamics
+      // would time out). 20 requests, 0.4 s, gave a hole up on a loaded machine (load 17)
+      // while its owner still held it: the zero-gap test failed.
+      const double give_up_after_s = 0.5 * scenario.getDouble("run.lockstep_timeout");
+      options.resend_max_attempts =
+          std::max(options.resend_max_attempts,
+                   static_cast<int>(std::ceil(give_up_after_s / options.resend_retry_s)));
+    }
     if (options.output.empty()) {
       options.output = node_options.run_dir.empty() ? "log.lcm" : node_options.run_dir + "/log.lcm";
     }

@@ -26,13 +26,16 @@ foreach(case
 endforeach()
 # The same guarantee with the real simulation processes (full-speed lockstep, datagram loss).
 if(TARGET attsim-dynamics AND TARGET attsim-gyro AND TARGET attsim-star-tracker)
-  attsim_add_netns_test(NAME LoggerProcess.FullSpeedLockstepRunOfDynamicsAndSensorsHasZeroGaps
-    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/logger_process_test.sh
+  foreach(case
       FullSpeedLockstepRunOfDynamicsAndSensorsHasZeroGaps
-      $<TARGET_FILE:attsim-logger> $<TARGET_FILE:attsim_log_cli>
-      $<TARGET_FILE:attsim_log_test_publisher> $<TARGET_FILE:attsim-dynamics>
-      $<TARGET_FILE:attsim-gyro> $<TARGET_FILE:attsim-star-tracker>
-    TIMEOUT 90 LABELS integration logger)
+      FullSpeedLockstepZeroGapsWhenTheLoggerIsLateToReport)
+    attsim_add_netns_test(NAME LoggerProcess.${case}
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/logger_process_test.sh ${case}
+        $<TARGET_FILE:attsim-logger> $<TARGET_FILE:attsim_log_cli>
+        $<TARGET_FILE:attsim_log_test_publisher> $<TARGET_FILE:attsim-dynamics>
+        $<TARGET_FILE:attsim-gyro> $<TARGET_FILE:attsim-star-tracker>
+      TIMEOUT 90 LABELS integration logger)
+  endforeach()
 endif()
 # attsim replay --verify against a real lockstep recording of the five processes.
 if(TARGET attsim-dynamics AND TARGET attsim-gyro AND TARGET attsim-star-tracker

@@ -55,6 +55,56 @@ lossy() { # drop a fraction of LCM datagrams at input (no netem here; nft works 
   nft add rule inet lossy in udp dport 7667 numgen random mod 100 "<" "$1" drop
 }
 
+# full_speed_lockstep_run FREEZE_S [LOGGER_ARGS...]: attsim-logger, attsim-gyro and
+# attsim-star-tracker, then attsim-dynamics --duration 20 in lockstep (no controller) under 2 %
+# datagram loss; FREEZE_S > 0 stops the logger (SIGSTOP) for that long while the dynamics starts.
+# The start and end rules (protocol.md, what `attsim run` does): the dynamics is started once the
+# others are up; in lockstep with a logger it exits only when the logger's LOG_PROGRESS says
+# everything up to the final truth instant is written, so the others and the logger are stopped
+# at once when it has exited, with no grace period.
+full_speed_lockstep_run() {
+  local freeze_s=$1; shift
+  lossy 2
+  local sets=(--set run.clock=lockstep --set processes.controller.enabled=false)
+  start_logger "$work/log.lcm" "${sets[@]}" "$@"
+  "$gyro" --lcm-url "$url" "${sets[@]}" --log-level info 2>"$work/gyro.err" &
+  local gyro_pid=$!; pids+=("$gyro_pid")
+  "$star_tracker" --lcm-url "$url" "${sets[@]}" --log-level info 2>"$work/st.err" &
+  local st_pid=$!; pids+=("$st_pid")
+  # Up: each sensor logs its configuration right before it subscribes to ATT_TRUTH (a sensor that
+  # starts after the dynamics catches up in a burst the logger may not get whole; the gyro keeps
+  # only 512 messages for resends: seen here as GYRO gaps at load 17 with a fixed 0.5 s sleep).
+  for err in gyro st; do
+    for _ in $(seq 200); do grep -q "clock, seed" "$work/$err.err" && break; sleep 0.05; done
+    grep -q "clock, seed" "$work/$err.err" || fail "$err did not start"
+  done
+  local start end dyn_pid
+  start=$(date +%s.%N)
+  if (( $(echo "$freeze_s > 0" | bc -l) )); then kill -STOP "$logger_pid"; fi
+  "$dynamics" --lcm-url "$url" "${sets[@]}" --duration 20 --log-level warn 2>"$work/dyn.err" &
+  dyn_pid=$!; pids+=("$dyn_pid")
+  if (( $(echo "$freeze_s > 0" | bc -l) )); then sleep "$freeze_s"; kill -CONT "$logger_pid"; fi
+  wait "$dyn_pid" || { cat "$work/dyn.err" >&2; fail "attsim-dynamics failed"; }
+  end=$(date +%s.%N)
+  echo "20 s of sim time in $(echo "$end - $start" | bc -l | cut -c1-5) s of wall time"
+  kill -TERM "$gyro_pid" "$st_pid"; wait "$gyro_pid" || true; wait "$st_pid" || true
+  stop_logger
+  cat "$work/dyn.err"
+  if grep -q "without logger flow control\|may miss the end" "$work/dyn.err"; then
+    fail "attsim-dynamics did not hear the logger"
+  fi
+  "$cli" log info "$work/log.lcm"
+  "$cli" log info --json "$work/log.lcm" > "$work/info.json"
+  local truth
+  truth=$(channel_field "$work/info.json" ATT_TRUTH count)
+  check "ATT_TRUTH messages (100 Hz over 20 s, t = 0 included)" "$truth" -eq 2001
+  check "GYRO messages (one per truth instant)" "$(channel_field "$work/info.json" GYRO count)" -eq "$truth"
+  check "STAR_TRACKER messages (5 Hz)" "$(channel_field "$work/info.json" STAR_TRACKER count)" -eq $(( (truth - 1) / 20 + 1 ))
+  for channel in ATT_TRUTH GYRO STAR_TRACKER; do
+    check "$channel seq gaps" "$(channel_field "$work/info.json" "$channel" seq_gaps)" -eq 0
+  done
+}
+
 case "$case_name" in
   ScenarioEventAndZeroGapsInLockstepUnderFivePercentLoss)
     lossy 5
@@ -189,31 +239,16 @@ case "$case_name" in
   FullSpeedLockstepRunOfDynamicsAndSensorsHasZeroGaps)
     # The real processes at full lockstep speed (controller disabled: torque-free dynamics plus
     # sensors), with 2 % datagram loss; the dynamics is held back by LOG_PROGRESS.
-    lossy 2
-    sets=(--set run.clock=lockstep --set processes.controller.enabled=false)
-    start_logger "$work/log.lcm" "${sets[@]}"
-    "$gyro" --lcm-url "$url" "${sets[@]}" --log-level warn 2>"$work/gyro.err" &
-    gyro_pid=$!; pids+=("$gyro_pid")
-    "$star_tracker" --lcm-url "$url" "${sets[@]}" --log-level warn 2>"$work/st.err" &
-    st_pid=$!; pids+=("$st_pid")
-    sleep 0.5
-    start=$(date +%s.%N)
-    "$dynamics" --lcm-url "$url" "${sets[@]}" --duration 20 --log-level warn 2>"$work/dyn.err" \
-      || { cat "$work/dyn.err" >&2; fail "attsim-dynamics failed"; }
-    end=$(date +%s.%N)
-    echo "20 s of sim time in $(echo "$end - $start" | bc -l | cut -c1-5) s of wall time"
-    sleep 0.5
-    kill -TERM "$gyro_pid" "$st_pid"; wait "$gyro_pid" || true; wait "$st_pid" || true
-    stop_logger
-    "$cli" log info "$work/log.lcm"
-    "$cli" log info --json "$work/log.lcm" > "$work/info.json"
-    truth=$(channel_field "$work/info.json" ATT_TRUTH count)
-    check "ATT_TRUTH messages (100 Hz over 20 s)" "$truth" -ge 2000
-    check "GYRO messages (one per truth instant)" "$(channel_field "$work/info.json" GYRO count)" -eq "$truth"
-    check "STAR_TRACKER messages (5 Hz)" "$(channel_field "$work/info.json" STAR_TRACKER count)" -eq $(( (truth - 1) / 20 + 1 ))
-    for channel in ATT_TRUTH GYRO STAR_TRACKER; do
-      check "$channel seq gaps" "$(channel_field "$work/info.json" "$channel" seq_gaps)" -eq 0
-    done
+    full_speed_lockstep_run 0
+    ;;
+  FullSpeedLockstepZeroGapsWhenTheLoggerIsLateToReport)
+    # The same with the logger stopped (SIGSTOP) for the first 0.3 s of the run, as a loaded
+    # machine may do, and reporting seldom after that (LOG_PROGRESS every 0.5 s of wall time).
+    # The dynamics must hold at its window from t = 0 until the logger's first report: before the
+    # fix it ran free until then (here: all 20 s), past the gyro's 512-message resend history,
+    # and the GYRO datagrams the logger lost early stayed gaps (3 of 3 runs failed: 1562-1961
+    # of 2001 GYRO messages in the log).
+    full_speed_lockstep_run 0.3 --progress-step 5 --flush-interval 500
     ;;
   *)
     fail "unknown case"
