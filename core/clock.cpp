@@ -43,8 +43,18 @@ const char* toString(ClockMode mode) {
   return mode == ClockMode::Lockstep ? "lockstep" : "realtime";
 }
 
+namespace {
+// [-] periods kept per heartbeat window for the jitter percentiles; further outputs in the window
+// are counted (rate) but not kept. Reserved up front: the vector used to grow (by doubling) with
+// the largest window seen, e.g. a lockstep process publishing 5,000-10,000 outputs per second
+// whose heartbeat came late under load, so resident memory rose in steps of 64-128 kB long after
+// start (the soak test, issue 10 item 6). 16,384 periods is 16 s of a 1 kHz output.
+constexpr std::size_t kMaxPeriodsPerWindow = 16384;
+}  // namespace
+
 PeriodStats::PeriodStats(double configured_rate_hz) {
   setConfiguredRate(configured_rate_hz);
+  periods_s_.reserve(kMaxPeriodsPerWindow);
 }
 
 void PeriodStats::setConfiguredRate(double configured_rate_hz) {
@@ -53,7 +63,9 @@ void PeriodStats::setConfiguredRate(double configured_rate_hz) {
 
 void PeriodStats::record(double t_s) {
   if (window_start_s_ < 0.0) window_start_s_ = t_s;
-  if (last_output_s_ >= 0.0) periods_s_.push_back(t_s - last_output_s_);
+  if (last_output_s_ >= 0.0 && periods_s_.size() < kMaxPeriodsPerWindow) {
+    periods_s_.push_back(t_s - last_output_s_);
+  }
   last_output_s_ = t_s;
   ++count_;
 }
@@ -71,9 +83,9 @@ PeriodStats::Summary PeriodStats::takeSummary(double now_s) {
       for (double p : periods_s_) nominal_s += p;
       nominal_s /= static_cast<double>(periods_s_.size());
     }
-    std::vector<double> jitter_us;
-    jitter_us.reserve(periods_s_.size());
-    for (double p : periods_s_) jitter_us.push_back(1e6 * std::fabs(p - nominal_s));
+    // In place (the periods are cleared below): no second vector of the window's size.
+    std::vector<double>& jitter_us = periods_s_;
+    for (double& p : jitter_us) p = 1e6 * std::fabs(p - nominal_s);
     // Nearest-rank p99: the smallest value with at least 99 % of samples at or below it.
     const auto rank =
         static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(jitter_us.size())));

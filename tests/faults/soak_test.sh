@@ -8,11 +8,13 @@
 # Checks:
 #  - the run completes (exit 0, summary status "complete");
 #  - resident memory is flat after warm-up: for every process, the largest VmRSS (from
-#    /proc/PID/status, sampled every few seconds of wall time) in the last 20 % of the simulation
-#    is within max_growth_percent of the largest in the 10-20 % window (the first 10 % is
-#    warm-up: allocators, LCM buffers and the logger's stdio buffers reach their working size).
+#    /proc/PID/status, sampled every few seconds of wall time) after the first 25 % of the
+#    simulation is within max_growth_percent of the largest in that first 25 % (warm-up: LCM's
+#    receive ring and queues, the allocator and the logger's buffers reach the size of the
+#    largest burst they have met; on a loaded machine that takes longer than the first seconds).
 #    The simulation is the wall time the dynamics process is alive: after it the launcher reads
-#    the whole log for summary.json, which is work, not growth;
+#    the whole log for summary.json, which is work, not growth. RssAnon (the process's own heap
+#    and stacks) and RssFile (program and library pages) are printed beside it;
 #  - no counter overflow: every counter in summary.json is >= 0, and the log holds exactly one
 #    ATT_TRUTH per truth instant (SIM_SECONDS * truth rate + 1) with the last at SIM_SECONDS;
 #  - no gap: `attsim log info --json` reports 0 sequence gaps on every channel.
@@ -44,16 +46,20 @@ if "$attsim" run --help | grep -q -- --no-report; then run_options+=(--no-report
   >"$work/launcher.out" 2>&1 &
 launcher=$!
 
-# One line per sample and process: wall_s name pid rss_kB
+# One line per sample and process: wall_s name pid rss_kB anon_kB file_kB
 while kill -0 "$launcher" 2>/dev/null; do
   now=$(date +%s.%N)
   for proc in /proc/[0-9]*; do
     exe=$(readlink "$proc/exe" 2>/dev/null) || continue
     name=${exe##*/}
+    name=${name% (deleted)}  # a binary rebuilt while it runs
     case "$name" in
       attsim-dynamics | attsim-gyro | attsim-star-tracker | attsim-controller | attsim-logger | attsim)
-        rss=$(awk '/^VmRSS:/ {print $2}' "$proc/status" 2>/dev/null) || continue
-        [[ -n "$rss" ]] && echo "$now $name ${proc#/proc/} $rss" >>"$samples"
+        # VmRSS, and its parts: RssAnon (heap, stacks: the process's own memory) and RssFile
+        # (pages of the program and its shared libraries, mapped as code first runs).
+        read -r rss anon file < <(awk '/^VmRSS:/ {r = $2} /^RssAnon:/ {a = $2} /^RssFile:/ {f = $2}
+                                       END {print r, a, f}' "$proc/status" 2>/dev/null) || continue
+        [[ -n "$rss" ]] && echo "$now $name ${proc#/proc/} $rss $anon $file" >>"$samples"
         ;;
     esac
   done
@@ -70,13 +76,13 @@ if [[ $status -ne 0 ]]; then
 fi
 
 fail=0
-# RSS: baseline = max in [10 %, 20 %) of the simulation's wall time, end = max in the last 20 %.
+# RSS: baseline = max in the first 25 % of the simulation's wall time, end = max after it.
 sim_end_s=$(awk '$2 == "attsim-dynamics" && $1 > t {t = $1} END {printf "%.3f", t}' "$samples")
 awk -v t0="$start_s" -v t1="$sim_end_s" -v limit="$max_growth_percent" '
   $1 > t1 { next }
   { f = ($1 - t0) / (t1 - t0); key = $2 " " $3
-    if (f >= 0.1 && f < 0.2 && $4 > base[key]) base[key] = $4
-    if (f >= 0.8 && $4 > last[key]) last[key] = $4
+    if (f <= 0.25 && $4 > base[key]) { base[key] = $4; base_anon[key] = $5; base_file[key] = $6 }
+    if (f > 0.25 && $4 > last[key]) { last[key] = $4; last_anon[key] = $5; last_file[key] = $6 }
     if ($4 > peak[key]) peak[key] = $4 }
   END {
     bad = 0; n = 0
@@ -84,7 +90,7 @@ awk -v t0="$start_s" -v t1="$sim_end_s" -v limit="$max_growth_percent" '
       if (!(key in base)) continue
       n++
       growth = 100.0 * (last[key] - base[key]) / base[key]
-      printf "soak: rss %-24s baseline %8d kB end %8d kB peak %8d kB growth %+.3f %%\n", key, base[key], last[key], peak[key], growth
+      printf "soak: rss %-24s first 25 %% %8d kB after %8d kB growth %+.3f %% (anon %d -> %d kB, file %d -> %d kB)\n", key, base[key], last[key], growth, base_anon[key], last_anon[key], base_file[key], last_file[key]
       if (growth >= limit) bad = 1
     }
     if (n < 6) { print "soak: only " n " processes sampled over the whole run (want 6)"; bad = 1 }
