@@ -14,3 +14,5 @@ add_executable(in_process_bench in_process_bench.cpp)  # in-process real-time fa
 target_link_libraries(in_process_bench PRIVATE attsim_in_process attsim_scenario attsim_warnings)
 add_executable(lcm_floor_bench lcm_floor_bench.cpp)  # LCM ping-pong latency and pub-sub rate
 target_link_libraries(lcm_floor_bench PRIVATE PkgConfig::LCM attsim_warnings)
+add_executable(timer_floor_bench timer_floor_bench.cpp)  # absolute-deadline sleep lateness, steal
+target_link_libraries(timer_floor_bench PRIVATE attsim_warnings)

@@ -2,7 +2,10 @@
 """Timing figures from the CSVs of `attsim export` (bench/run). Prints one JSON object.
 
   analyze_log.py lockstep CSV_DIR              wall time per control frame, message counts
-  analyze_log.py realtime CSV_DIR RATES_JSON   period jitter per channel, sensor -> command latency
+  analyze_log.py realtime CSV_DIR[,CSV_DIR...] RATES_JSON
+                                               period jitter per channel, sensor -> command latency
+                                               (several runs: the figures over all of them; periods
+                                               and latencies are taken within each run)
 
 Times are header.utime (the publisher's clock at publish; one machine, one clock). A message
 resent for a resend request is logged again with the same (publisher_id, seq): only the first
@@ -55,38 +58,47 @@ def lockstep(csv_dir):
     return out
 
 
-def realtime(csv_dir, rates):
-    out = {"period_jitter_us": {}, "sensor_to_command_latency_us": {}}
+def realtime(csv_dirs, rates):
+    out = {"runs": len(csv_dirs), "period_jitter_us": {}, "sensor_to_command_latency_us": {}}
     for channel, hz in rates.items():
-        rows = read(csv_dir, channel)
-        if len(rows) < 3:
-            continue
         period_us = 1e6 / hz
-        # Skip the first second: start-up (processes joining) is not the steady period.
-        t0 = rows[0][1]
-        rows = [r for r in rows if r[1] - t0 >= 1_000_000]
-        jitter = [abs((b[0] - a[0]) - period_us) for a, b in zip(rows, rows[1:])]
+        jitter, mean_periods = [], []
+        for csv_dir in csv_dirs:
+            rows = read(csv_dir, channel)
+            if len(rows) < 3:
+                continue
+            # Skip the first second: start-up (processes joining) is not the steady period.
+            t0 = rows[0][1]
+            rows = [r for r in rows if r[1] - t0 >= 1_000_000]
+            if len(rows) < 2:
+                continue
+            jitter += [abs((b[0] - a[0]) - period_us) for a, b in zip(rows, rows[1:])]
+            mean_periods.append((rows[-1][0] - rows[0][0]) / (len(rows) - 1))
+        if not jitter:
+            continue
         out["period_jitter_us"][channel] = {
             "configured_hz": hz, "samples": len(jitter), "p50": pct(jitter, 0.5),
-            "p99": pct(jitter, 0.99), "max": max(jitter) if jitter else None,
-            "mean_period_us": (rows[-1][0] - rows[0][0]) / (len(rows) - 1),
+            "p99": pct(jitter, 0.99), "max": max(jitter),
+            "mean_period_us": sum(mean_periods) / len(mean_periods),
         }
-    cmds = read(csv_dir, "ACTUATOR_CMD")
     for sensor in ("GYRO", "STAR_TRACKER"):
-        samples = sorted(u for u, _ in read(csv_dir, sensor))
-        if not samples or not cmds:
-            continue
         lat = []
-        j = 0
-        for cu, _ in sorted(cmds):
-            # The newest sensor sample published before this command.
-            while j + 1 < len(samples) and samples[j + 1] <= cu:
-                j += 1
-            if samples[j] <= cu:
-                lat.append(cu - samples[j])
-        out["sensor_to_command_latency_us"][sensor] = {
-            "samples": len(lat), "p50": pct(lat, 0.5), "p99": pct(lat, 0.99),
-            "max": max(lat) if lat else None}
+        for csv_dir in csv_dirs:
+            cmds = read(csv_dir, "ACTUATOR_CMD")
+            samples = sorted(u for u, _ in read(csv_dir, sensor))
+            if not samples or not cmds:
+                continue
+            j = 0
+            for cu, _ in sorted(cmds):
+                # The newest sensor sample published before this command.
+                while j + 1 < len(samples) and samples[j + 1] <= cu:
+                    j += 1
+                if samples[j] <= cu:
+                    lat.append(cu - samples[j])
+        if lat:
+            out["sensor_to_command_latency_us"][sensor] = {
+                "samples": len(lat), "p50": pct(lat, 0.5), "p99": pct(lat, 0.99),
+                "max": max(lat)}
     return out
 
 
@@ -95,7 +107,7 @@ def main():
     if mode == "lockstep":
         print(json.dumps(lockstep(csv_dir)))
     else:
-        print(json.dumps(realtime(csv_dir, json.loads(sys.argv[3]))))
+        print(json.dumps(realtime(csv_dir.split(","), json.loads(sys.argv[3]))))
 
 
 if __name__ == "__main__":
