@@ -42,7 +42,43 @@ std::string formatSimSeconds(std::int64_t sim_utime) {
   return buffer;
 }
 
+// Holes of one scheduled channel: sim_times sorted and unique.
+void findOutages(const std::vector<std::int64_t>& sim_times, ChannelSummary* channel) {
+  if (sim_times.size() < 3) return;
+  std::vector<std::int64_t> spacing;
+  spacing.reserve(sim_times.size() - 1);
+  for (std::size_t i = 1; i < sim_times.size(); ++i) {
+    spacing.push_back(sim_times[i] - sim_times[i - 1]);
+  }
+  // The median: the schedule's period however many holes there are (fewer than half).
+  std::nth_element(spacing.begin(), spacing.begin() + static_cast<std::ptrdiff_t>(spacing.size() / 2),
+                   spacing.end());
+  const std::int64_t period = spacing[spacing.size() / 2];
+  channel->period_us = period;
+  if (period <= 0) return;
+  const std::int64_t threshold = std::max(kOutageMinPeriods * period, kOutageMinUs);
+  for (std::size_t i = 1; i < sim_times.size(); ++i) {
+    const std::int64_t hole = sim_times[i] - sim_times[i - 1];
+    if (hole <= threshold) continue;
+    Outage outage;
+    outage.from_sim_utime = sim_times[i - 1];
+    outage.to_sim_utime = sim_times[i];
+    outage.missing = (hole + period / 2) / period - 1;
+    channel->outages.push_back(outage);
+  }
+}
+
 }  // namespace
+
+std::string describeOutage(const std::string& channel, const Outage& outage) {
+  char line[256];
+  std::snprintf(line, sizeof line,
+                "%s: no message for %.3f s of sim time from t = %.3f s to %.3f s (%lld missing)",
+                channel.c_str(), outage.durationS(), static_cast<double>(outage.from_sim_utime) * 1e-6,
+                static_cast<double>(outage.to_sim_utime) * 1e-6,
+                static_cast<long long>(outage.missing));
+  return line;
+}
 
 LogSummary summarizeLog(const std::string& path) {
   LogSummary summary;
@@ -51,6 +87,7 @@ LogSummary summarizeLog(const std::string& path) {
   for (const auto& part : summary.parts) summary.file_bytes += fileSize(part);
   std::map<std::string, ChannelSummary> channels;
   std::map<std::string, std::set<std::int64_t>> publishers;
+  std::map<std::string, std::vector<std::int64_t>> scheduled_times;  // for the outages
   SequenceTracker tracker(/*owed_from_seq0=*/false);
   std::map<std::pair<std::string, std::string>, SequenceTracker> heartbeat_streams;
   LoggedEvent event;
@@ -100,6 +137,7 @@ LogSummary summarizeLog(const std::string& path) {
     // (RESEND, commands) have many publishers that share a publisher_id in lockstep.
     if (isScheduledType(header.fingerprint)) {
       tracker.observe(event.channel, header.publisher_id, header.seq, header.sim_utime, true);
+      scheduled_times[event.channel].push_back(header.sim_utime);
     } else if (header.fingerprint == heartbeat_t::getHash()) {
       heartbeat_t heartbeat;
       if (decodeChecked(event.data.data(), static_cast<int>(event.data.size()), heartbeat).ok()) {
@@ -127,7 +165,15 @@ LogSummary summarizeLog(const std::string& path) {
       channel.sim_rate_hz = static_cast<double>(channel.count - 1) * 1e6 /
                             static_cast<double>(channel.last_sim_utime - channel.first_sim_utime);
     }
+    if (auto times = scheduled_times.find(name); times != scheduled_times.end()) {
+      std::vector<std::int64_t>& t = times->second;
+      std::sort(t.begin(), t.end());
+      t.erase(std::unique(t.begin(), t.end()), t.end());
+      findOutages(t, &channel);
+      std::vector<std::int64_t>().swap(t);
+    }
     summary.seq_gaps += channel.seq_gaps;
+    summary.outages += static_cast<std::int64_t>(channel.outages.size());
     summary.channels.push_back(channel);
   }
   return summary;
@@ -156,6 +202,9 @@ std::string formatLogSummary(const LogSummary& summary) {
                   static_cast<long long>(c.seq_gaps));
     out << line;
   }
+  for (const auto& c : summary.channels) {
+    for (const auto& outage : c.outages) out << "outage:     " << describeOutage(c.channel, outage) << "\n";
+  }
   return out.str();
 }
 
@@ -170,8 +219,17 @@ std::string logSummaryJson(const LogSummary& summary) {
   json["seq_gaps"] = summary.seq_gaps;
   json["first_channel"] = summary.first_channel;
   json["attsim_version"] = summary.attsim_version;
+  json["outages"] = summary.outages;
   json["channels"] = nlohmann::json::array();
   for (const auto& c : summary.channels) {
+    nlohmann::json outages = nlohmann::json::array();
+    for (const auto& o : c.outages) {
+      outages.push_back({{"from_sim_utime", o.from_sim_utime},
+                         {"to_sim_utime", o.to_sim_utime},
+                         {"duration_s", o.durationS()},
+                         {"missing", o.missing},
+                         {"text", describeOutage(c.channel, o)}});
+    }
     json["channels"].push_back({{"channel", c.channel},
                                 {"type", c.type_name},
                                 {"count", c.count},
@@ -182,7 +240,9 @@ std::string logSummaryJson(const LogSummary& summary) {
                                 {"last_sim_utime", c.last_sim_utime},
                                 {"publishers", c.publishers},
                                 {"seq_gaps", c.seq_gaps},
-                                {"duplicates", c.duplicates}});
+                                {"duplicates", c.duplicates},
+                                {"period_us", c.period_us},
+                                {"outages", outages}});
   }
   return json.dump(2);
 }

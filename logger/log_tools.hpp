@@ -10,6 +10,21 @@
 
 namespace attsim::logger {
 
+// A hole in a simulation-time stream (issue 10 item 5): no message of the channel, from any
+// publisher, for much longer than its period (see kOutageMinPeriods / kOutageMinS). In realtime
+// it is an input outage (a link or a publisher down); in lockstep, messages lost for good.
+struct Outage {
+  std::int64_t from_sim_utime = 0;  // [us] last message before the hole
+  std::int64_t to_sim_utime = 0;    // [us] first message after it
+  std::int64_t missing = 0;         // [-] messages the channel's period puts in between
+  double durationS() const { return static_cast<double>(to_sim_utime - from_sim_utime) * 1e-6; }
+};
+// [-] a hole counts as an outage only past this many periods: a lost datagram or two (even a
+// burst at 20 % loss) stays below it.
+constexpr std::int64_t kOutageMinPeriods = 5;
+// [us] and only past this much simulation time (a slow channel's few periods are not an outage).
+constexpr std::int64_t kOutageMinUs = 500'000;
+
 struct ChannelSummary {
   std::string channel;
   std::string type_name;              // "attsim.gyro_t", or "unknown 0x<fingerprint>"
@@ -24,6 +39,8 @@ struct ChannelSummary {
   std::int64_t publishers = 0;        // [-] distinct header.publisher_id
   std::int64_t seq_gaps = 0;          // [-] seq numbers missing from the log (holes per publisher)
   std::int64_t duplicates = 0;        // [-] seq numbers logged more than once
+  std::int64_t period_us = 0;         // [us] median spacing of distinct sim times (scheduled only)
+  std::vector<Outage> outages;        // scheduled channels: holes in sim time, in time order
 };
 
 struct LogSummary {
@@ -36,6 +53,7 @@ struct LogSummary {
   std::int64_t first_sim_utime = -1;  // [us] over all attsim messages
   std::int64_t last_sim_utime = -1;
   std::int64_t seq_gaps = 0;
+  std::int64_t outages = 0;              // [-] over every channel
   std::string first_channel;             // channel of the first event (ATTSIM_SCENARIO for attsim)
   std::string attsim_version;            // from the scenario event, if any
   std::vector<ChannelSummary> channels;  // sorted by channel name
@@ -44,6 +62,9 @@ struct LogSummary {
 // Throws std::runtime_error if the log cannot be read.
 LogSummary summarizeLog(const std::string& path);
 std::string formatLogSummary(const LogSummary& summary);
+// One line: "ATT_TRUTH: no message for 2.050 s of sim time from t = 6.010 s to 8.060 s (204
+// missing)".
+std::string describeOutage(const std::string& channel, const Outage& outage);
 std::string logSummaryJson(const LogSummary& summary);
 
 struct ExportOptions {

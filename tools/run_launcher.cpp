@@ -904,6 +904,12 @@ int runSimulation(const RunOptions& options) {
        << summary["wall_time_s"].get<double>() << " s wall, RTF " << rtf << ", restarts "
        << total_restarts;
   say(progress, line.str());
+  // Input outages found in the log (a realtime link or publisher down): said, not only filed.
+  if (have_log && summary["log_summary"].contains("outages")) {
+    for (const auto& outage : summary["log_summary"]["outages"]) {
+      say(progress, "input outage: " + outage.value("text", std::string()));
+    }
+  }
   say(progress, "scenario " + scenario_path.string());
   say(progress, "log      " + (have_log ? log_path.string() : "(none)"));
   say(progress, "summary  " + summary_path.string());

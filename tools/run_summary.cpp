@@ -94,11 +94,23 @@ nlohmann::json channelStats(const std::string& log_path) {
   summary["events"] = log.events;
   nlohmann::json& channel_json = summary["channels"];
   channel_json = nlohmann::json::object();
+  // Input outages (issue 10 item 5): holes in a scheduled channel's sim time, every channel.
+  nlohmann::json& outages_json = summary["outages"];
+  outages_json = nlohmann::json::array();
   for (const logger::ChannelSummary& channel : log.channels) {
     nlohmann::json entry{{"messages", channel.count},
                          {"publishers", channel.publishers},
                          {"seq_gaps", channel.seq_gaps},
                          {"duplicates", channel.duplicates}};
+    for (const logger::Outage& outage : channel.outages) {
+      outages_json.push_back(
+          {{"channel", channel.channel},
+           {"from_sim_s", static_cast<double>(outage.from_sim_utime) * kSecondsPerMicro},
+           {"to_sim_s", static_cast<double>(outage.to_sim_utime) * kSecondsPerMicro},
+           {"duration_s", outage.durationS()},
+           {"missing", outage.missing},
+           {"text", logger::describeOutage(channel.channel, outage)}});
+    }
     if (channel.first_sim_utime >= 0) {
       entry["first_sim_s"] = static_cast<double>(channel.first_sim_utime) * kSecondsPerMicro;
       entry["last_sim_s"] = static_cast<double>(channel.last_sim_utime) * kSecondsPerMicro;

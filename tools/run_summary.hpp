@@ -25,7 +25,8 @@ struct ScheduleSegment {
 // Summary of log_path (every split part). prefix: the run's channel prefix. Returns {"error": ...}
 // when the log cannot be read. Fields: events, channels{NAME: {messages, publishers, seq_gaps,
 // duplicates, first_sim_s, last_sim_s, rate_sim_hz}} (counted by the logger library,
-// logger/log_tools.hpp), and the attitudeStats() of prefix.
+// logger/log_tools.hpp), outages[{channel, from_sim_s, to_sim_s, duration_s, missing, text}]
+// (holes in a scheduled channel's sim time, logger::Outage), and the attitudeStats() of prefix.
 nlohmann::json summarizeLog(const std::string& log_path, const std::string& prefix,
                             const std::vector<ScheduleSegment>& segments);
 

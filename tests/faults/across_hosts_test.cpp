@@ -2,8 +2,9 @@
 // loopback; LCM multicast with ttl=1 routed over the veth only. Host A runs the dynamics and the
 // sensors, host B the controller and the logger (processes started directly, as on two
 // machines). Lockstep: truth byte-identical to the same processes on one host. Realtime: the
-// link goes down for 2 s mid-run; the controller coasts and recovers, and the outage is found in
-// the log (the run summary cannot say so: see the report of faults-a).
+// link goes down for 2 s mid-run; the controller coasts and recovers, and the product reports
+// the outage: `attsim log info` (and so `attsim run`'s summary.json and end-of-run lines, which
+// use the same log library) names each input channel with no message for ~2 s and when.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -185,6 +186,33 @@ TEST_F(AcrossHosts, RealtimeLinkDownForTwoSecondsControllerCoastsAndRecovers) {
               longest_gap * 1e-6, gap_end * 1e-6);
   EXPECT_GT(longest_gap * 1e-6, 0.8 * kOutageS);
   EXPECT_LT(longest_gap * 1e-6, 2.0 * kOutageS);
+  // The product reports it: `attsim log info --json` lists an outage of every host-A channel
+  // (truth and both sensors) matching the hole found above; none of host B's own channels.
+  const fs::path info = work_ / "info.json";
+  ASSERT_EQ(sh(std::string(ATTSIM_BIN_DIR) + "/tools/attsim log info --json " +
+               (dir / "log.lcm").string() + " > " + info.string()),
+            0);
+  const nlohmann::json j = nlohmann::json::parse(readText(info), nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << readText(info);
+  std::map<std::string, nlohmann::json> outages;
+  for (const auto& c : j["channels"]) {
+    for (const auto& o : c["outages"]) {
+      std::printf("[ measured ] attsim log info: %s\n", o.value("text", "").c_str());
+      outages[c.value("channel", "")] = o;
+    }
+  }
+  for (const char* channel : {"ATT_TRUTH", "GYRO", "STAR_TRACKER"}) {
+    ASSERT_EQ(outages.count(channel), 1U) << channel << " outage not reported: " << j.dump(1);
+    const nlohmann::json& o = outages[channel];
+    EXPECT_GT(o.value("duration_s", 0.0), 0.8 * kOutageS) << channel;
+    EXPECT_LT(o.value("duration_s", 0.0), 2.0 * kOutageS) << channel;
+  }
+  // The truth outage is exactly the hole found in the log above.
+  EXPECT_EQ(outages["ATT_TRUTH"].value("to_sim_utime", std::int64_t{-1}), gap_end);
+  EXPECT_EQ(outages["ATT_TRUTH"].value("from_sim_utime", std::int64_t{-1}), gap_end - longest_gap);
+  for (const char* channel : {"ACTUATOR_CMD", "ATT_ESTIMATE", "ATT_REFERENCE"}) {
+    EXPECT_EQ(outages.count(channel), 0U) << channel << " is host B's own: " << j.dump(1);
+  }
   // The controller said it coasted (stale inputs), and the hold was regained by the end.
   const std::string controller_log = readText(dir / "controller.log");
   EXPECT_TRUE(controller_log.find("stale") != std::string::npos) << controller_log;
