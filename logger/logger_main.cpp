@@ -265,15 +265,20 @@ class Recorder {
     }
   }
 
-  // Lockstep publisher ids are --instance numbers (1 + restarts; protocol.md): a scheduled message
-  // with any other id is no attsim process's (forged or corrupt; issue 10). It is written like
-  // everything else but not sequenced: a resend request names a channel, not a publisher, so its
-  // "holes" were re-requested from the real owner, which republished its whole history every
-  // 20 ms per forged stream (a resend storm that drowned a flooded lockstep run: 4.6 M UDP drops
-  // in 5 s), and its incompleteness held LOG_PROGRESS back.
+  // Lockstep publisher ids are --instance numbers (1 + restarts; protocol.md), or start times in
+  // us (LcmNode's default: test and tool publishers). A scheduled message with any other id is no
+  // attsim process's (forged or corrupt; issue 10). It is written like everything else but not
+  // sequenced: a resend request names a channel, not a publisher, so its "holes" were
+  // re-requested from the real owner, which republished its whole history every 20 ms per forged
+  // stream (a resend storm that drowned a flooded lockstep run: 4.6 M UDP drops in 5 s), and its
+  // incompleteness held LOG_PROGRESS back.
   bool sequenced(std::int64_t publisher_id) const {
     constexpr std::int64_t kMaxLockstepInstance = 1'000'000;
-    return !lockstep_ || (publisher_id >= 1 && publisher_id <= kMaxLockstepInstance);
+    constexpr std::int64_t kMaxPublisherAgeUs = 30LL * 24 * 3600 * 1'000'000;  // started <= 30 d ago
+    constexpr std::int64_t kClockSlackUs = 24LL * 3600 * 1'000'000;  // clocks a day apart at most
+    if (!lockstep_ || (publisher_id >= 1 && publisher_id <= kMaxLockstepInstance)) return true;
+    return publisher_id >= node_.startUtime() - kMaxPublisherAgeUs &&
+           publisher_id <= attsim::wallUtimeNow() + kClockSlackUs;
   }
 
   // One resend request per hole (at most kMaxRangesPerRequest, front first).
