@@ -2,30 +2,30 @@
 // place of the real components: start-up handshake, run directory, summary, restart policy,
 // no orphans after SIGTERM or SIGKILL of the launcher, bad scenarios. Every test runs inside its
 // own private network namespace (CTest: scripts/netns-run).
-#include <dirent.h>
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <gtest/gtest.h>
+#include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include <lcm/lcm-cpp.hpp>
-#include <map>
-
 #include "core/network_namespace.hpp"
+#include "tests/tools/attsim_run_test_support.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
+
+using attsim_test::deterministicPayloads;
+using attsim_test::differingPayloads;
+using attsim_test::readFile;
+using attsim_test::waitExit;
 
 // Wall-time limits. The stand-in dynamics runs at 50x real time, so a 5 s scenario takes ~0.1 s
 // plus start-up (each process's first heartbeat comes on entering its loop: well under 1 s).
@@ -33,31 +33,12 @@ constexpr double kRunTimeoutS = 60.0;
 // A process the kernel signalled (PDEATHSIG) or the launcher stopped is gone within this.
 constexpr double kOrphanGraceS = 5.0;
 
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-class RunCommandTest : public ::testing::Test {
+class RunCommandTest : public attsim_test::AttsimRunTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    work_ = fs::temp_directory_path() /
-            ("attsim_run_test_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(work_);
-    fs::create_directories(work_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(work_);
-  }
+  RunCommandTest() : AttsimRunTest("attsim_run_test_", kRunTimeoutS) {}
 
-  // Writes a scenario whose processes are stand-ins; extra is appended to each process's line.
   fs::path writeScenario(const std::string& body) {
-    const fs::path path = work_ / "scenario.yaml";
-    std::ofstream(path) << body;
-    return path;
+    return AttsimRunTest::writeScenario("scenario.yaml", body);
   }
 
   static std::string standinProcesses(const std::string& controller_extra = "",
@@ -72,61 +53,12 @@ class RunCommandTest : public ::testing::Test {
            "  logger: {enabled: false}\n";
   }
 
-  pid_t startAttsim(const std::vector<std::string>& args) {
-    std::vector<std::string> all{ATTSIM_BINARY};
-    all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& arg : all) argv.push_back(arg.data());
-    argv.push_back(nullptr);
-    const std::string out = (work_ / "attsim.stdout").string();
-    const std::string err = (work_ / "attsim.stderr").string();
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) {
-        ::_exit(126);
-      }
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-    return pid;
-  }
-
-  // Exit code, 128 + signal, or -1 after timeout (the launcher is then killed).
-  static int waitExit(pid_t pid, double timeout_s) {
-    const auto deadline =
-        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (std::chrono::steady_clock::now() < deadline) {
-      int status = 0;
-      if (::waitpid(pid, &status, WNOHANG) == pid) {
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    ::kill(pid, SIGKILL);
-    ::waitpid(pid, nullptr, 0);
-    return -1;
-  }
-
-  int runAttsim(const std::vector<std::string>& args) {
-    return waitExit(startAttsim(args), kRunTimeoutS);
-  }
-
   // Live children of the run: every one has "--run-dir RUN_DIR" on its command line.
   static std::vector<pid_t> processesMentioning(const std::string& run_dir) {
     const std::string marker = std::string("--run-dir") + '\0' + run_dir;
-    std::vector<pid_t> found;
-    DIR* proc = ::opendir("/proc");
-    if (proc == nullptr) return found;
-    while (const dirent* entry = ::readdir(proc)) {
-      const pid_t pid = static_cast<pid_t>(std::atoi(entry->d_name));
-      if (pid <= 0 || pid == ::getpid()) continue;
-      std::string cmdline = readFile(fs::path("/proc") / entry->d_name / "cmdline");
-      const std::string stat = readFile(fs::path("/proc") / entry->d_name / "stat");
-      if (stat.find(") Z ") != std::string::npos) continue;  // zombie awaiting its reaper
-      if (cmdline.find(marker) != std::string::npos) found.push_back(pid);
-    }
-    ::closedir(proc);
-    return found;
+    return attsim_test::findProcesses([&](const std::string&, const std::string& cmdline) {
+      return cmdline.find(marker) != std::string::npos;
+    });
   }
 
   static bool waitNoProcessesMentioning(const std::string& run_dir, double timeout_s) {
@@ -149,11 +81,9 @@ class RunCommandTest : public ::testing::Test {
     return false;
   }
 
-  nlohmann::json summary(const fs::path& run_dir) {
-    return nlohmann::json::parse(readFile(run_dir / "summary.json"));
+  static nlohmann::json summary(const fs::path& run_dir) {
+    return attsim_test::readSummary(run_dir);
   }
-
-  fs::path work_;
 };
 
 TEST_F(RunCommandTest, StandInRunCompletesAndWritesTheRunDirectory) {
@@ -291,32 +221,6 @@ TEST_F(RunCommandTest, BadScenarioFailsNamingTheKeyBeforeStartingAnything) {
 
 // Real processes from here on (found next to attsim in the build tree).
 
-// Payloads of the channels by (publisher_id, seq), header.utime (bytes 8..15: after the 8-byte
-// fingerprint, the first header field) zeroed: everything else must be deterministic.
-std::map<std::string, std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::uint8_t>>>
-deterministicPayloads(const fs::path& log_path, const std::vector<std::string>& channels) {
-  std::map<std::string, std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::uint8_t>>>
-      out;
-  lcm::LogFile log(log_path.string(), "r");
-  EXPECT_TRUE(log.good()) << log_path;
-  for (const lcm::LogEvent* e = log.readNextEvent(); e != nullptr; e = log.readNextEvent()) {
-    if (std::find(channels.begin(), channels.end(), e->channel) == channels.end()) continue;
-    const auto* bytes = static_cast<const std::uint8_t*>(e->data);
-    std::vector<std::uint8_t> payload(bytes, bytes + e->datalen);
-    if (payload.size() < 40) continue;
-    auto be64 = [&](std::size_t at) {
-      std::uint64_t v = 0;
-      for (std::size_t i = 0; i < 8; ++i) v = (v << 8) | payload[at + i];
-      return static_cast<std::int64_t>(v);
-    };
-    const std::int64_t seq = be64(24);
-    const std::int64_t publisher_id = be64(32);
-    std::fill(payload.begin() + 8, payload.begin() + 16, std::uint8_t{0});
-    out[e->channel][{publisher_id, seq}] = payload;
-  }
-  return out;
-}
-
 TEST_F(RunCommandTest, DefaultScenarioLockstepRunCompletesWithSaneSummary) {
   const fs::path run_dir = work_ / "run";
   ASSERT_EQ(runAttsim({"run", "--duration", "30", "--out", run_dir.string(), "--progress", "plain"}),
@@ -368,12 +272,7 @@ TEST_F(RunCommandTest, SameLockstepRunTwiceGivesIdenticalTruthAndCommandPayloads
   for (const auto& channel : channels) {
     EXPECT_EQ(runs[0][channel].size(), runs[1][channel].size()) << channel;
     EXPECT_GT(runs[0][channel].size(), 100U) << channel;
-    std::size_t differing = 0;
-    for (const auto& [key, payload] : runs[0][channel]) {
-      const auto other = runs[1][channel].find(key);
-      if (other == runs[1][channel].end() || other->second != payload) ++differing;
-    }
-    EXPECT_EQ(differing, 0U) << channel;
+    EXPECT_EQ(differingPayloads(runs[0][channel], runs[1][channel]), 0U) << channel;
   }
 }
 

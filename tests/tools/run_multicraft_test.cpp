@@ -9,130 +9,35 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <lcm/lcm-cpp.hpp>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "core/network_namespace.hpp"
+#include "tests/tools/attsim_run_test_support.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
+
+using attsim_test::deterministicPayloads;
+using attsim_test::differingPayloads;
+using attsim_test::readFile;
 
 // [s] wall time one `attsim run` may take: a 60 s lockstep run of two spacecraft (9 processes)
 // takes a few seconds; the margin is for a loaded 2-core machine.
 constexpr double kRunTimeoutS = 90.0;
 constexpr double kShortRunS = 60.0;  // [s] sim time of the fleet runs
 
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-class RunMulticraftTest : public ::testing::Test {
+class RunMulticraftTest : public attsim_test::AttsimRunTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    work_ = fs::temp_directory_path() /
-            ("attsim_multicraft_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(work_);
-    fs::create_directories(work_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(work_);
-  }
-
-  fs::path writeScenario(const std::string& name, const std::string& body) {
-    const fs::path path = work_ / name;
-    std::ofstream(path) << body;
-    return path;
-  }
-
-  // env: NAME=VALUE settings for the child only.
-  pid_t startAttsim(const std::vector<std::string>& args, const std::string& tag,
-                    const std::vector<std::string>& env = {}) {
-    std::vector<std::string> all{ATTSIM_BINARY};
-    all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& arg : all) argv.push_back(arg.data());
-    argv.push_back(nullptr);
-    const std::string out = (work_ / (tag + ".stdout")).string();
-    const std::string err = (work_ / (tag + ".stderr")).string();
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) {
-        ::_exit(126);
-      }
-      for (const std::string& setting : env) {
-        const auto eq = setting.find('=');
-        ::setenv(setting.substr(0, eq).c_str(), setting.substr(eq + 1).c_str(), 1);
-      }
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-    return pid;
-  }
-
-  // Exit code, 128 + signal, or -1 after timeout (the launcher is then killed).
-  static int waitExit(pid_t pid, double timeout_s) {
-    const auto deadline =
-        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (std::chrono::steady_clock::now() < deadline) {
-      int status = 0;
-      if (::waitpid(pid, &status, WNOHANG) == pid) {
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    ::kill(pid, SIGKILL);
-    ::waitpid(pid, nullptr, 0);
-    return -1;
-  }
-
-  int runAttsim(const std::vector<std::string>& args, const std::string& tag,
-                const std::vector<std::string>& env = {}) {
-    return waitExit(startAttsim(args, tag, env), kRunTimeoutS);
-  }
-
-  std::string output(const std::string& tag) {
-    return readFile(work_ / (tag + ".stdout")) + readFile(work_ / (tag + ".stderr"));
-  }
-
-  fs::path work_;
+  RunMulticraftTest() : AttsimRunTest("attsim_multicraft_", kRunTimeoutS) {}
 };
 
-nlohmann::json summaryOf(const fs::path& run_dir) {
-  return nlohmann::json::parse(readFile(run_dir / "summary.json"));
-}
-
-// Payloads of one channel by seq, header.utime (bytes 8..15: after the 8-byte fingerprint, the
-// first header field) zeroed: everything else must be deterministic in lockstep.
-std::map<std::int64_t, std::vector<std::uint8_t>> deterministicPayloads(
-    const fs::path& log_path, const std::string& channel) {
-  std::map<std::int64_t, std::vector<std::uint8_t>> out;
-  lcm::LogFile log(log_path.string(), "r");
-  EXPECT_TRUE(log.good()) << log_path;
-  for (const lcm::LogEvent* e = log.readNextEvent(); e != nullptr; e = log.readNextEvent()) {
-    if (e->channel != channel) continue;
-    const auto* bytes = static_cast<const std::uint8_t*>(e->data);
-    std::vector<std::uint8_t> payload(bytes, bytes + e->datalen);
-    if (payload.size() < 40) continue;
-    std::int64_t seq = 0;
-    for (std::size_t i = 24; i < 32; ++i) seq = (seq << 8) | payload[i];
-    std::fill(payload.begin() + 8, payload.begin() + 16, std::uint8_t{0});
-    out[seq] = payload;
-  }
-  return out;
-}
+nlohmann::json summaryOf(const fs::path& run_dir) { return attsim_test::readSummary(run_dir); }
 
 TEST_F(RunMulticraftTest, TwoSpacecraftLockstepRunLogsBothAndEachMatchesItsSingleRun) {
   const fs::path run_dir = work_ / "fleet";
@@ -194,7 +99,7 @@ TEST_F(RunMulticraftTest, TwoSpacecraftLockstepRunLogsBothAndEachMatchesItsSingl
   }
 
   // Each spacecraft's truth is byte-identical to a one-spacecraft run of its resolved scenario.
-  std::map<std::string, std::map<std::int64_t, std::vector<std::uint8_t>>> fleet_truth;
+  std::map<std::string, attsim_test::PayloadsByStream> fleet_truth;
   for (const auto& [craft, prefix] :
        std::vector<std::pair<std::string, std::string>>{{"sc1", "SC1_"}, {"sc2", "SC2_"}}) {
     const fs::path single_dir = work_ / ("single_" + craft);
@@ -203,15 +108,11 @@ TEST_F(RunMulticraftTest, TwoSpacecraftLockstepRunLogsBothAndEachMatchesItsSingl
                         "single_" + craft),
               0)
         << output("single_" + craft);
-    fleet_truth[craft] = deterministicPayloads(run_dir / "log.lcm", prefix + "ATT_TRUTH");
-    const auto single = deterministicPayloads(single_dir / "log.lcm", prefix + "ATT_TRUTH");
+    const std::string channel = prefix + "ATT_TRUTH";
+    fleet_truth[craft] = deterministicPayloads(run_dir / "log.lcm", {channel})[channel];
+    const auto single = deterministicPayloads(single_dir / "log.lcm", {channel})[channel];
     ASSERT_EQ(fleet_truth[craft].size(), single.size()) << craft;
-    std::size_t differing = 0;
-    for (const auto& [seq, payload] : fleet_truth[craft]) {
-      const auto other = single.find(seq);
-      if (other == single.end() || other->second != payload) ++differing;
-    }
-    EXPECT_EQ(differing, 0U) << craft;
+    EXPECT_EQ(differingPayloads(fleet_truth[craft], single), 0U) << craft;
   }
   // ... and the two spacecraft did fly differently (own initial rate, seed and schedule).
   EXPECT_NE(fleet_truth["sc1"].rbegin()->second, fleet_truth["sc2"].rbegin()->second);
@@ -282,23 +183,10 @@ TEST_F(RunMulticraftTest, ReportIsDrawnAtTheEndAndItsFailureIsOnlyAWarning) {
 
 // Children of pid whose command line contains text (from /proc; a zombie does not count).
 std::vector<pid_t> childrenRunning(pid_t parent, const std::string& text) {
-  std::vector<pid_t> found;
-  for (const auto& entry : fs::directory_iterator("/proc")) {
-    const std::string name = entry.path().filename().string();
-    if (name.empty() || !std::all_of(name.begin(), name.end(), ::isdigit)) continue;
-    const std::string stat = readFile(entry.path() / "stat");
-    const auto close = stat.rfind(')');
-    if (close == std::string::npos) continue;
-    std::istringstream fields(stat.substr(close + 2));
-    char state = '?';
-    pid_t ppid = 0;
-    fields >> state >> ppid;
-    if (state == 'Z' || ppid != parent) continue;
-    std::string cmdline = readFile(entry.path() / "cmdline");
+  return attsim_test::findProcesses([&](const std::string& stat, std::string cmdline) {
     std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
-    if (cmdline.find(text) != std::string::npos) found.push_back(std::stoi(name));
-  }
-  return found;
+    return attsim_test::parentOf(stat) == parent && cmdline.find(text) != std::string::npos;
+  });
 }
 
 TEST_F(RunMulticraftTest, SpyIsUpWhileTheRunRunsAndGoneAfter) {
