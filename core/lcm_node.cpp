@@ -26,6 +26,15 @@ constexpr const char* kHeartbeatChannel = "HEARTBEAT";
 constexpr int kMaxMessagesPerSpin = 1000;
 constexpr double kLogIntervalS = 1.0;  // [s] at most one log line per key per second
 
+// a + b, clamped to the int64 range instead of overflowing: the counters below add amounts that
+// come off the wire (a hostile seq or resend range may be near INT64_MAX), and a heartbeat must
+// never carry a wrapped, negative count.
+std::int64_t saturatingAdd(std::int64_t a, std::int64_t b) {
+  std::int64_t sum = 0;
+  if (!__builtin_add_overflow(a, b, &sum)) return sum;
+  return b > 0 ? std::numeric_limits<std::int64_t>::max() : std::numeric_limits<std::int64_t>::min();
+}
+
 // A new publisher_id on a newest_publisher_only channel retires the stream followed so far (a
 // restart). A restart resumes at or before the simulation time it left (the dynamics from its
 // checkpoint, the others from the inputs they hear), so one whose first message is far AHEAD of
@@ -298,9 +307,8 @@ void LcmNode::handleDatagram(detail::SubscriptionBase& subscription, const lcm::
   if (info.seq > stream.highest_seen + 1) {
     // Saturating: a hostile seq (up to INT64_MAX) from a new publisher_id must not overflow the
     // counter (found by the hostile-input test: heartbeats carried negative seq_gaps).
-    constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
     const std::int64_t missing = info.seq - (stream.highest_seen + 1);  // highest_seen >= -1
-    counters_.seq_gaps = missing > kMax - counters_.seq_gaps ? kMax : counters_.seq_gaps + missing;
+    counters_.seq_gaps = saturatingAdd(counters_.seq_gaps, missing);
   }
   stream.highest_seen = std::max(stream.highest_seen, info.seq);
 
@@ -502,9 +510,8 @@ void LcmNode::handleResendRequest(const lcm::ReceiveBuffer& rbuf, const std::str
   const std::int64_t kept_first = std::max(first, history.first_seq);
   const std::int64_t kept_last = std::min(last, newest);
   // first >= 0, so last - first cannot overflow; its + 1 can (a request up to INT64_MAX).
-  constexpr std::int64_t kMaxCount = std::numeric_limits<std::int64_t>::max();
   const std::int64_t span = last >= first ? last - first : -1;
-  std::int64_t unavailable = span < 0 ? 0 : (span == kMaxCount ? kMaxCount : span + 1);
+  std::int64_t unavailable = span < 0 ? 0 : saturatingAdd(span, 1);
   for (std::int64_t seq = kept_first; seq <= kept_last; ++seq) {
     const auto index = static_cast<std::size_t>(seq - history.first_seq);
     const std::vector<std::uint8_t>& bytes = history.payloads[index];
@@ -517,9 +524,7 @@ void LcmNode::handleResendRequest(const lcm::ReceiveBuffer& rbuf, const std::str
     }
   }
   if (unavailable > 0) {
-    counters_.resend_unavailable = unavailable > kMaxCount - counters_.resend_unavailable
-                                       ? kMaxCount
-                                       : counters_.resend_unavailable + unavailable;
+    counters_.resend_unavailable = saturatingAdd(counters_.resend_unavailable, unavailable);
     std::int64_t suppressed = 0;
     if (rateLimited("unavailable:" + request.channel, &suppressed)) {
       spdlog::warn("{} asked for {} seq {}..{}: {} of them not in history (kept {}..{})",
