@@ -55,6 +55,36 @@ lossy() { # drop a fraction of LCM datagrams at input (no netem here; nft works 
   nft add rule inet lossy in udp dport 7667 numgen random mod 100 "<" "$1" drop
 }
 
+# lcm-logger says nothing once it has subscribed, so the test plays only once it has recorded a
+# probe (a fixed 0.5 s sleep could race with its start on a loaded machine).
+# wait_lcm_logger_recording LOG SOURCE_LOG: plays the LCM_SELF_TEST events of SOURCE_LOG (no
+# attsim type: in no CSV export) until the lcm-logger writing LOG has recorded one. Its file is
+# written lazily (flushed at the next event after --flush-interval), hence the repeats.
+wait_lcm_logger_recording() {
+  local n
+  for _ in $(seq 50); do
+    lcm-logplayer -l "$url" -s 100 -e '^LCM_SELF_TEST$' "$2" > /dev/null 2>&1
+    sleep 0.2
+    n=$("$cli" log info --json "$1" 2>/dev/null |
+      jq '[.channels[] | select(.channel == "LCM_SELF_TEST") | .count] | add // 0' 2>/dev/null || echo 0)
+    if [[ "${n:-0}" -gt 0 ]]; then return 0; fi
+  done
+  fail "lcm-logger did not start recording $1"
+}
+# same_payloads_in_order FULL_CSV PART_CSV: the header and every row of PART_CSV (log_utime, the
+# receive time, aside) appear in FULL_CSV, in the same order. (Identical files first: a quoted
+# multi-line field, the scenario text, is compared whole.)
+same_payloads_in_order() {
+  cmp -s <(cut -d, -f2- "$1") <(cut -d, -f2- "$2") && return 0
+  awk -F, 'NR == FNR { row = substr($0, index($0, ",") + 1); if (FNR == 1) head = row;
+                       else at[row] = FNR; next }
+           { row = substr($0, index($0, ",") + 1)
+             if (FNR == 1) { if (row != head) { print "header differs" > "/dev/stderr"; bad = 1 }; next }
+             if (!(row in at) || at[row] <= last) { print "row " FNR " not in order in the original: " row > "/dev/stderr"; bad = 1; exit }
+             last = at[row] }
+           END { exit bad }' "$1" "$2"
+}
+
 # full_speed_lockstep_run FREEZE_S [LOGGER_ARGS...]: attsim-logger, attsim-gyro and
 # attsim-star-tracker, then attsim-dynamics --duration 20 in lockstep (no controller) under 2 %
 # datagram loss; FREEZE_S > 0 stops the logger (SIGSTOP) for that long while the dynamics starts.
@@ -189,51 +219,64 @@ case "$case_name" in
     ;;
   LcmLoggerAndLcmLogplayerInteroperate)
     # attsim-logger -> lcm-logplayer -> lcm-logger: same channels and payloads.
+    # lcm-logger keeps LCM's default subscription queue of 30 messages and drops what does not fit:
+    # when the machine stalls, lcm-logplayer catches up in a burst and lcm-logger loses part of it
+    # (measured here at load 20: 3-408 of 1000 GYRO messages lost at 500/s, 37-76 at 125/s,
+    # with lcm-logger at nice -15 and its file on tmpfs; the kernel delivered every datagram:
+    # /proc/net/snmp InDatagrams = OutDatagrams, RcvbufErrors 0). That is lcm-logger's loss, not
+    # ours: so every payload lcm-logger recorded must be identical to the logged one, in order,
+    # and `attsim log info` on its log must count exactly the messages it dropped as sequence gaps.
     start_logger "$work/a.lcm" --clock realtime
-    # 500 msgs/s: lcm-logger drops bursts silently at rates attsim-logger keeps (seen here: 21
-    # of 101 messages replayed at ~6000 msgs/s), and this test is about payloads, not speed.
     "$publisher" --lcm-url "$url" --count 1000 --rate 500 --linger 0.3 > /dev/null
     stop_logger
     lcm-logger --lcm-url="$url" -f "$work/b.lcm" > /dev/null 2>&1 &
     lcm_logger_pid=$!
     pids+=("$lcm_logger_pid")
-    sleep 0.5
+    wait_lcm_logger_recording "$work/b.lcm" "$work/a.lcm"
     lcm-logplayer -l "$url" -s 1 "$work/a.lcm" > /dev/null
-    sleep 0.3
+    sleep 0.5
     kill -INT "$lcm_logger_pid"; wait "$lcm_logger_pid" || true
     "$cli" export "$work/a.lcm" --csv "$work/a_csv" > /dev/null
     "$cli" export "$work/b.lcm" --csv "$work/b_csv" > /dev/null
-    check "channels" "$(ls "$work/b_csv" | tr '\n' ' ')" = "$(ls "$work/a_csv" | tr '\n' ' ')"
-    for csv in "$work"/a_csv/*.csv; do
+    [[ -f "$work/b_csv/GYRO.csv" ]] || fail "no GYRO in the lcm-logger log"
+    for csv in "$work"/b_csv/*.csv; do
       name=$(basename "$csv")
-      # log_utime (column 1) is the receive time, which a re-recording changes; payloads must not.
-      if ! cmp -s <(cut -d, -f2- "$csv") <(cut -d, -f2- "$work/b_csv/$name"); then
-        diff <(cut -d, -f2- "$csv") <(cut -d, -f2- "$work/b_csv/$name") | head -5 >&2
-        fail "payloads differ on $name"
-      fi
-      echo "ok: payloads identical on $name"
+      [[ -f "$work/a_csv/$name" ]] || fail "$name in the lcm-logger log only"
+      same_payloads_in_order "$work/a_csv/$name" "$csv" || fail "payloads differ on $name"
+      echo "ok: payloads identical on $name ($(( $(wc -l < "$csv") - 1 )) of $(( $(wc -l < "$work/a_csv/$name") - 1 )) rows)"
     done
     # A log written by lcm-logger is read by every attsim log tool: info, export (above), replay.
     "$cli" log info --json "$work/b.lcm" > "$work/info_b.json"
-    check "GYRO in the lcm-logger log" "$(channel_field "$work/info_b.json" GYRO count)" -eq 1000
-    check "GYRO gaps in the lcm-logger log" "$(channel_field "$work/info_b.json" GYRO seq_gaps)" -eq 0
+    recorded=$(channel_field "$work/info_b.json" GYRO count)
+    echo "lcm-logger recorded $recorded of 1000 GYRO messages"
+    # (>= 100: enough rows to compare; 367 was the fewest seen, at load 24.)
+    check "GYRO in the lcm-logger log" "$recorded" -ge 100
+    # Its drops inside the stream are gaps; the first and last seq of the stream are always kept
+    # here (the stream starts and ends slowly), so count + gaps = 1000 when none is lost at an end.
+    first_seq=$(head -2 "$work/b_csv/GYRO.csv" | tail -1 | cut -d, -f4)
+    last_seq=$(tail -1 "$work/b_csv/GYRO.csv" | cut -d, -f4)
+    check "GYRO gaps in the lcm-logger log (its drops)" "$(channel_field "$work/info_b.json" GYRO seq_gaps)" -eq $(( last_seq - first_seq + 1 - recorded ))
     lcm-logger --lcm-url="$url" -f "$work/c.lcm" > /dev/null 2>&1 &
     lcm_logger_pid=$!
     pids+=("$lcm_logger_pid")
+    wait_lcm_logger_recording "$work/c.lcm" "$work/a.lcm"
+    # A 1 s window that starts at a message lcm-logger did keep (its middle GYRO row).
+    from_s=$(awk -F, -v n=$(( recorded / 2 + 2 )) 'NR == n { printf "%.6f", $3 / 1e6 }' "$work/b_csv/GYRO.csv")
+    to_s=$(echo "$from_s + 1" | bc -l)
+    "$cli" replay "$work/b.lcm" --lcm-url "$url" --channels GYRO --from "$from_s" --to "$to_s" --speed 0.5
     sleep 0.5
-    "$cli" replay "$work/b.lcm" --lcm-url "$url" --channels GYRO --from 1 --to 2 --speed 0.5
-    sleep 0.3
     kill -INT "$lcm_logger_pid"; wait "$lcm_logger_pid" || true
     "$cli" log info --json "$work/c.lcm" > "$work/info_c.json"
-    check "channels replayed" "$(jq -r '[.channels[].channel] | join(" ")' "$work/info_c.json")" = GYRO
-    check "GYRO replayed in [1, 2] s" "$(channel_field "$work/info_c.json" GYRO count)" -eq 101
-    check "first replayed sim time" "$(channel_field "$work/info_c.json" GYRO first_sim_utime)" -eq 1000000
+    check "channels replayed" "$(jq -r '[.channels[].channel | select(. != "LCM_SELF_TEST")] | join(" ")' "$work/info_c.json")" = GYRO
+    "$cli" export "$work/b.lcm" --csv "$work/b2_csv" --channels GYRO --from "$from_s" --to "$to_s" > /dev/null
     "$cli" export "$work/c.lcm" --csv "$work/c_csv" > /dev/null
-    if ! cmp -s <(cut -d, -f2- "$work/c_csv/GYRO.csv") \
-                <("$cli" export "$work/b.lcm" --csv "$work/b2_csv" --channels GYRO --from 1 --to 2 > /dev/null;
-                  cut -d, -f2- "$work/b2_csv/GYRO.csv"); then
-      fail "replayed payloads differ"
-    fi
+    in_window=$(( $(wc -l < "$work/b2_csv/GYRO.csv") - 1 ))
+    replayed=$(channel_field "$work/info_c.json" GYRO count)
+    echo "replayed $in_window GYRO messages of [$from_s, $to_s] s, lcm-logger recorded $replayed"
+    check "GYRO replayed (at most the $in_window in the window)" "$replayed" -le "$in_window"
+    check "GYRO replayed (a quarter at least)" "$replayed" -ge $(( (in_window + 3) / 4 ))
+    check "replayed from the window's start" "$(channel_field "$work/info_c.json" GYRO first_sim_utime)" -ge "$(printf '%.0f' "$(echo "$from_s * 1000000" | bc -l)")"
+    same_payloads_in_order "$work/b2_csv/GYRO.csv" "$work/c_csv/GYRO.csv" || fail "replayed payloads differ"
     echo "ok: replayed payloads identical"
     ;;
   FullSpeedLockstepRunOfDynamicsAndSensorsHasZeroGaps)
