@@ -111,6 +111,27 @@ ControllerConfig controllerConfigFromScenario(const Scenario& s) {
   c.mekf.initial_bias_b = Vec3::Zero();
   c.mekf.initial_bias_sigma =
       std::max(s.getVec3("sensors.gyro.initial_bias_b").cwiseAbs().maxCoeff(), kMinPriorBiasSigma);
+  // The gyro's bias also has a first-order Gauss-Markov term (sensors/gyro_model.hpp: stationary
+  // σ_b = bias_instability, correlation time τ, ḃ = -b/τ + w, E[w(t)w(s)] = 2σ_b²/τ δ(t-s)); the
+  // MEKF's bias is a random walk (β̇ = η_u, mekf.hpp), so it must be told that wander or it
+  // trusts a bias estimate the gyro has left (scenarios/mems_gyro.yaml with rrw 0: error ~4x the
+  // filter's σ). Over an interval Δt the Gauss-Markov increment has variance
+  // 2σ_b²(1 - e^{-Δt/τ}) <= 2σ_b²Δt/τ, which is a random walk's of density σ_u² = 2σ_b²/τ: exact
+  // for Δt << τ (the filter's correction time is seconds, τ minutes), conservative beyond. It adds
+  // to the rate random walk (independent processes). The Gauss-Markov bias starts from its
+  // stationary N(0, σ_b²) on top of the turn-on bias b0, so the prior's second moment per axis is
+  // b0² + σ_b².
+  const double sigma_gm = s.getDouble("sensors.gyro.bias_instability");
+  if (sigma_gm > 0.0) {
+    const double tau_gm = s.getDouble("sensors.gyro.bias_correlation_time");
+    if (!(tau_gm > 0.0))
+      fail(s, "sensors.gyro.bias_correlation_time", "must be > 0 with a bias_instability");
+    c.mekf.gyro_rrw =
+        std::sqrt(c.mekf.gyro_rrw * c.mekf.gyro_rrw + 2.0 * sigma_gm * sigma_gm / tau_gm);
+    c.mekf.initial_bias_sigma = std::max(
+        std::hypot(s.getVec3("sensors.gyro.initial_bias_b").cwiseAbs().maxCoeff(), sigma_gm),
+        kMinPriorBiasSigma);
+  }
   c.mekf.q_bs = s.getQuaternion("sensors.star_tracker.q_bs");
   try {
     c.mekf.validate();
@@ -173,18 +194,10 @@ ControllerCore::ControllerCore(const ControllerConfig& config)
       mekf_(config.mekf),
       guidance_(config.guidance),
       control_law_(config.control_law),
-      allocator_(config.allocation.wheels.empty() ? WheelAllocationParams{} : config.allocation),
-      rotor_momentum_(config.allocation.wheels.size(), 0.0),
-      wheel_speed_(config.allocation.wheels.size(), 0.0) {
-  // Torque available along an axis: the control law's per-axis limit scales the vector, so along
-  // unit ê it allows max/‖ê‖∞; the wheels allow maxTorqueAlong(ê).
-  const bool ideal = config.idealActuator();
-  const double per_axis = config.control_law.max_torque_b.minCoeff();
-  const WheelAllocator* allocator = &allocator_;
-  guidance_.setTorqueCapability([ideal, per_axis, allocator](const Vec3& axis_b) {
-    const double law = per_axis / axis_b.cwiseAbs().maxCoeff();
-    return ideal ? law : std::min(law, allocator->maxTorqueAlong(axis_b));
-  });
+      wheels_(config.allocation),
+      commands_(config) {
+  guidance_.setTorqueCapability(
+      wheels_.torqueCapability(config.control_law.max_torque_b.minCoeff()));
 }
 
 void ControllerCore::onGyro(const GyroIncrement& sample) {
@@ -208,9 +221,7 @@ void ControllerCore::onTruth(SimMicros sim_utime, const Quaternion& q_ib, const 
   have_truth_ = true;
 }
 
-void ControllerCore::command(const GuidanceCommand& command) {
-  pending_.push_back(command);
-}
+void ControllerCore::command(const GuidanceCommand& command) { commands_.push(command); }
 
 bool ControllerCore::estimatorInitialised() const {
   if (config_.estimator == EstimatorKind::kTruth) return have_truth_;
@@ -228,49 +239,111 @@ AttitudeEstimate ControllerCore::currentEstimate() const {
   return e;
 }
 
-bool ControllerCore::apply(const GuidanceCommand& c, SimMicros t_c, const AttitudeEstimate& e) {
+// ---- GuidanceCommands ------------------------------------------------------------------------
+
+GuidanceCommands::GuidanceCommands(const ControllerConfig& config)
+    : schedule_(config.schedule), orbit_(config.orbit) {}
+
+void GuidanceCommands::applyDue(SimMicros t_c, Guidance& guidance, bool have_attitude,
+                                const Quaternion& q_ib) {
+  if (first_step_) {
+    std::size_t last_due = schedule_.size();
+    while (next_scheduled_ < schedule_.size() && schedule_[next_scheduled_].at_sim_utime <= t_c) {
+      last_due = next_scheduled_++;
+    }
+    if (last_due < schedule_.size()) pending_.push_front(schedule_[last_due]);
+    first_step_ = false;
+  } else {
+    std::deque<GuidanceCommand> due;
+    while (next_scheduled_ < schedule_.size() && schedule_[next_scheduled_].at_sim_utime <= t_c) {
+      due.push_back(schedule_[next_scheduled_++]);
+    }
+    // Scheduled commands come before live ones that are still waiting for an estimate.
+    pending_.insert(pending_.begin(), due.begin(), due.end());
+  }
   const double t_s = microsToSeconds(t_c);
-  const bool have_attitude = estimatorInitialised();
-  // A command that needs the attitude waits for the first star-tracker measurement; meanwhile
-  // the rate is damped on the gyro alone (a restarted controller must not leave the body free).
+  while (!pending_.empty()) {
+    if (!apply(pending_.front(), t_s, guidance, have_attitude, q_ib)) break;  // wait for it
+    pending_.pop_front();
+  }
+}
+
+bool GuidanceCommands::apply(const GuidanceCommand& c, double t_s, Guidance& guidance,
+                             bool have_attitude, const Quaternion& q_ib) {
   const bool needs_attitude = c.verb == "slew" || (c.verb == "hold" && !c.q_ib) ||
                               (c.verb == "track" && c.reference != "nadir");
   if (needs_attitude && !have_attitude) {
-    if (guidance_.mode() != GuidanceMode::kDetumble) guidance_.commandDetumble(t_s);
+    if (guidance.mode() != GuidanceMode::kDetumble) guidance.commandDetumble(t_s);
     return false;
   }
   if (c.verb == "idle") {
-    guidance_.commandIdle();
+    guidance.commandIdle();
   } else if (c.verb == "detumble") {
-    guidance_.commandDetumble(t_s);
+    guidance.commandDetumble(t_s);
   } else if (c.verb == "hold") {
-    if (c.q_ib) {
-      guidance_.commandHold(*c.q_ib);
-    } else {
-      if (!have_attitude) return false;
-      guidance_.commandHold(e.q_ib);
-    }
+    guidance.commandHold(c.q_ib ? *c.q_ib : q_ib);
   } else if (c.verb == "slew") {
-    if (!have_attitude) return false;
-    guidance_.commandSlew(t_s, *c.q_ib, e.q_ib);
+    guidance.commandSlew(t_s, *c.q_ib, q_ib);
   } else if (c.verb == "track") {
-    if (c.reference == "nadir") {
-      guidance_.commandTrackNadir(config_.orbit);
-    } else {
-      if (!have_attitude) return false;
-      guidance_.commandTrackSpin(t_s, c.axis_i, c.rate_rad_s, e.q_ib);
-    }
+    if (c.reference == "nadir")
+      guidance.commandTrackNadir(orbit_);
+    else
+      guidance.commandTrackSpin(t_s, c.axis_i, c.rate_rad_s, q_ib);
   } else {
-    ++rejected_commands_;
+    ++unknown_verbs_;  // GuidanceCommand::problem() keeps these out; counted, never applied
   }
   return true;
 }
 
-void ControllerCore::updateWheelSpeeds(const Vec3& omega_b) {
+// ---- WheelDeadReckoning ----------------------------------------------------------------------
+
+WheelDeadReckoning::WheelDeadReckoning(const WheelAllocationParams& allocation)
+    : wheels_(allocation.wheels),
+      // An ideal actuator allocates nothing; the default wheel set only keeps the allocator valid.
+      allocator_(allocation.wheels.empty() ? WheelAllocationParams{} : allocation),
+      rotor_momentum_(allocation.wheels.size(), 0.0),
+      wheel_speed_(allocation.wheels.size(), 0.0) {}
+
+void WheelDeadReckoning::updateSpeeds(const Vec3& omega_b) {
   for (std::size_t k = 0; k < wheel_speed_.size(); ++k) {
-    const WheelSpec& w = config_.allocation.wheels[k];
+    const WheelSpec& w = wheels_[k];
     wheel_speed_[k] = rotor_momentum_[k] / w.inertia - w.axis_b.dot(omega_b);
   }
+}
+
+Eigen::VectorXd WheelDeadReckoning::speedVector() const {
+  return Eigen::Map<const Eigen::VectorXd>(wheel_speed_.data(),
+                                           static_cast<Eigen::Index>(wheel_speed_.size()));
+}
+
+Vec3 WheelDeadReckoning::wheelMomentum_b() const {
+  return ideal() ? Vec3::Zero() : allocator_.wheelMomentum_b(speedVector());
+}
+
+WheelStep WheelDeadReckoning::allocate(const Vec3& torque_b, double dt_s) {
+  WheelStep step;
+  if (ideal()) return step;
+  const Eigen::VectorXd speed = speedVector();
+  step.wheel_torque = allocator_.allocate(torque_b, speed, dt_s).wheel_torque;
+  step.momentum = allocator_.momentum(speed);
+  // Dead reckoning of the rotors' absolute momentum over the hold interval (ġ_k = τ_k).
+  for (std::size_t k = 0; k < rotor_momentum_.size(); ++k) {
+    const double limit = wheels_[k].max_torque;
+    rotor_momentum_[k] +=
+        std::clamp(step.wheel_torque[static_cast<Eigen::Index>(k)], -limit, limit) * dt_s;
+  }
+  if (step.momentum.near_saturation) step.note = "wheels near saturation";
+  return step;
+}
+
+std::function<double(const Vec3&)> WheelDeadReckoning::torqueCapability(
+    double per_axis_max_torque) const {
+  const bool ideal_actuator = ideal();
+  const WheelAllocator* allocator = &allocator_;
+  return [ideal_actuator, per_axis_max_torque, allocator](const Vec3& axis_b) {
+    const double law = per_axis_max_torque / axis_b.cwiseAbs().maxCoeff();
+    return ideal_actuator ? law : std::min(law, allocator->maxTorqueAlong(axis_b));
+  };
 }
 
 ControlStepOutput ControllerCore::step(SimMicros t_c) {
@@ -296,29 +369,9 @@ ControlStepOutput ControllerCore::step(SimMicros t_c) {
 
   AttitudeEstimate estimate = currentEstimate();
 
-  // Scheduled commands due by t_c. A controller that starts mid-run (restart) takes only the
-  // last one due, which is the mode the run is in.
-  if (first_step_) {
-    std::size_t last_due = config_.schedule.size();
-    while (next_scheduled_ < config_.schedule.size() &&
-           config_.schedule[next_scheduled_].at_sim_utime <= t_c) {
-      last_due = next_scheduled_++;
-    }
-    if (last_due < config_.schedule.size()) pending_.push_front(config_.schedule[last_due]);
-    first_step_ = false;
-  } else {
-    std::deque<GuidanceCommand> due;
-    while (next_scheduled_ < config_.schedule.size() &&
-           config_.schedule[next_scheduled_].at_sim_utime <= t_c) {
-      due.push_back(config_.schedule[next_scheduled_++]);
-    }
-    // Scheduled commands come before live ones that are still waiting for an estimate.
-    pending_.insert(pending_.begin(), due.begin(), due.end());
-  }
-  while (!pending_.empty()) {
-    if (!apply(pending_.front(), t_c, estimate)) break;  // needs an attitude: wait for it
-    pending_.pop_front();
-  }
+  // Scheduled commands due by t_c (a controller that starts mid-run takes only the last one
+  // due) and the live ones waiting.
+  commands_.applyDue(t_c, guidance_, estimatorInitialised(), estimate.q_ib);
 
   out.estimator_initialised = estimatorInitialised();
   AttitudeReference reference = guidance_.update(microsToSeconds(t_c), estimate);
@@ -338,26 +391,14 @@ ControlStepOutput ControllerCore::step(SimMicros t_c) {
     if (out.note.empty()) out.note = "star tracker stale: estimator coasting on the gyro";
   }
 
-  updateWheelSpeeds(estimate.omega_b);
-  const Eigen::VectorXd wheel_speed = Eigen::Map<const Eigen::VectorXd>(
-      wheel_speed_.data(), static_cast<Eigen::Index>(wheel_speed_.size()));
-  Vec3 h_wheels_b = Vec3::Zero();
-  if (!config_.idealActuator()) h_wheels_b = allocator_.wheelMomentum_b(wheel_speed);
-
-  out.control = control_law_.compute(reference, estimate.q_ib, estimate.omega_b, h_wheels_b, dt_s);
+  wheels_.updateSpeeds(estimate.omega_b);
+  out.control = control_law_.compute(reference, estimate.q_ib, estimate.omega_b,
+                                     wheels_.wheelMomentum_b(), dt_s);
   out.torque_b = out.control.torque_b;
-  if (!config_.idealActuator()) {
-    const WheelAllocation allocation = allocator_.allocate(out.control.torque_b, wheel_speed, dt_s);
-    out.wheel_torque = allocation.wheel_torque;
-    out.momentum = allocator_.momentum(wheel_speed);
-    // Dead reckoning of the rotors' absolute momentum over the hold interval (ġ_k = τ_k).
-    for (std::size_t k = 0; k < rotor_momentum_.size(); ++k) {
-      const double limit = config_.allocation.wheels[k].max_torque;
-      rotor_momentum_[k] +=
-          std::clamp(out.wheel_torque[static_cast<Eigen::Index>(k)], -limit, limit) * dt_s;
-    }
-    if (out.momentum.near_saturation && out.note.empty()) out.note = "wheels near saturation";
-  }
+  WheelStep wheel_step = wheels_.allocate(out.control.torque_b, dt_s);
+  out.wheel_torque = std::move(wheel_step.wheel_torque);
+  out.momentum = std::move(wheel_step.momentum);
+  if (out.note.empty()) out.note = wheel_step.note;
 
   out.reference = reference;
   out.estimate = estimate;
@@ -524,49 +565,24 @@ SimMicros LockstepInputQueue::firstControlInstant() const {
 
 std::vector<std::string> LockstepInputQueue::missingBy(SimMicros t_c) const {
   std::vector<std::string> missing;
+  // With the truth estimator the controller takes ATT_TRUTH instead of STAR_TRACKER (it does not
+  // subscribe the tracker, so owing it would stall the run at the first sample).
+  const bool use_truth = config_.estimator == EstimatorKind::kTruth;
   if (first_seen_ < 0) {
-    missing = {"GYRO", "STAR_TRACKER"};
-    if (config_.estimator == EstimatorKind::kTruth) missing.push_back("ATT_TRUTH");
+    missing = {"GYRO", use_truth ? "ATT_TRUTH" : "STAR_TRACKER"};
     return missing;
   }
   const SimMicros gyro_due = config_.gyro.lastAtOrBefore(t_c);
   if (gyro_due >= first_seen_ && last_gyro_ < gyro_due) missing.push_back("GYRO");
   // t_c is a truth instant, so the sample exposed at e is published by t_c iff e + latency <= t_c.
   const SimMicros latest_exposure_time = t_c - config_.star_tracker_latency_us;
-  if (latest_exposure_time >= 0) {
+  if (!use_truth && latest_exposure_time >= 0) {
     const SimMicros star_due = config_.star_tracker.lastAtOrBefore(latest_exposure_time);
     if (star_due + config_.star_tracker_latency_us >= first_seen_ && last_star_ < star_due)
       missing.push_back("STAR_TRACKER");
   }
-  if (config_.estimator == EstimatorKind::kTruth && last_truth_ < t_c)
-    missing.push_back("ATT_TRUTH");
+  if (use_truth && last_truth_ < t_c) missing.push_back("ATT_TRUTH");
   return missing;
-}
-
-void LockstepInputQueue::deliverUpTo(SimMicros t_c, ControllerCore& core) {
-  delivered_until_ = std::max(delivered_until_, t_c);
-  // Merge by sim time; at equal times truth first (it is the source the sensors sampled), then
-  // GYRO, then STAR_TRACKER (protocol.md).
-  while (true) {
-    const SimMicros tg = gyro_.empty() ? INT64_MAX : gyro_.begin()->first;
-    const SimMicros ts = star_.empty() ? INT64_MAX : star_.begin()->first;
-    const SimMicros tt = truth_.empty() ? INT64_MAX : truth_.begin()->first;
-    const SimMicros t = std::min({tg, ts, tt});
-    if (t == INT64_MAX || t > t_c) return;
-    if (tt == t) {
-      const Entry e = truth_.begin()->second;
-      truth_.erase(truth_.begin());
-      if (e.usable) core.onTruth(t, e.q_ib, e.omega_b);
-    } else if (tg == t) {
-      const Entry e = gyro_.begin()->second;
-      gyro_.erase(gyro_.begin());
-      if (e.usable) core.onGyro(e.gyro);
-    } else {
-      const Entry e = star_.begin()->second;
-      star_.erase(star_.begin());
-      if (e.usable) core.onStarTracker(e.star);
-    }
-  }
 }
 
 }  // namespace attsim

@@ -13,8 +13,10 @@
 // exact without friction and speed clipping; a restarted controller starts again from g = 0.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -90,6 +92,72 @@ struct ControlStepOutput {
   std::string note;              // for the heartbeat ("" when nominal)
 };
 
+// ---- guidance commands: the schedule and live commands ---------------------------------------
+// A controller's scheduled (controller.schedule) and live (SIM_COMMAND) commands, applied to its
+// Guidance at control instants; shared by ControllerCore and attsim-simple-controller.
+class GuidanceCommands {
+ public:
+  explicit GuidanceCommands(const ControllerConfig& config);  // its schedule and orbit
+  // A live command: applied at the next control instant.
+  void push(const GuidanceCommand& command) { pending_.push_back(command); }
+  // At control instant t_c (increasing): the scheduled commands due by t_c (at the first call,
+  // e.g. a restart mid-run, only the last one due: the mode the run is in), ahead of the live ones
+  // still waiting, applied in order at t_c with the attitude estimate q_ib. One that needs an
+  // attitude while have_attitude is false waits, with all after it, for the first estimate, and
+  // the rate is damped meanwhile (a restarted controller must not leave the body free).
+  void applyDue(SimMicros t_c, Guidance& guidance, bool have_attitude, const Quaternion& q_ib);
+  std::int64_t unknownVerbs() const { return unknown_verbs_; }
+
+ private:
+  // Applies one now; false if it needs an attitude that does not exist yet.
+  bool apply(const GuidanceCommand& command, double t_s, Guidance& guidance, bool have_attitude,
+             const Quaternion& q_ib);
+
+  std::vector<GuidanceCommand> schedule_;  // time order
+  CircularOrbit orbit_;                    // for nadir tracking
+  std::size_t next_scheduled_ = 0;
+  bool first_step_ = true;
+  std::deque<GuidanceCommand> pending_;  // waiting for the next control instant or an estimate
+  std::int64_t unknown_verbs_ = 0;
+};
+
+// ---- wheels: dead-reckoned speeds and allocation ---------------------------------------------
+// The wheel side of a control instant, shared by ControllerCore and attsim-simple-controller: the
+// rotors' absolute momentum g_k dead-reckoned from the commanded (torque-limited) motor torques
+// (header comment), the relative speeds Ω_k from g_k and the rate estimate, and the minimum-norm
+// allocation (WheelAllocator) of the body torque on those speeds. No wheels: an ideal actuator,
+// nothing allocated.
+struct WheelStep {
+  Eigen::VectorXd wheel_torque;  // [N m] motor torque per wheel (size 0: ideal actuator)
+  MomentumReport momentum;       // of the speeds the allocation used
+  std::string note;              // "wheels near saturation", or "" (for the heartbeat)
+};
+
+class WheelDeadReckoning {
+ public:
+  explicit WheelDeadReckoning(const WheelAllocationParams& allocation);
+  bool ideal() const { return wheels_.empty(); }
+  // Ω_k = g_k / Jw_k - a_k·ω̂ from the rate estimate ω̂ [rad/s], body frame.
+  void updateSpeeds(const Vec3& omega_b);
+  // [N m s] Σ a_k Jw_k Ω_k at the speeds of the last updateSpeeds (zero for an ideal actuator).
+  Vec3 wheelMomentum_b() const;
+  // Allocates torque_b [N m] at those speeds, then dead-reckons g_k over the hold interval dt_s
+  // [s] with each motor torque clipped to its limit (ġ_k = τ_k).
+  WheelStep allocate(const Vec3& torque_b, double dt_s);
+  const std::vector<double>& speeds() const { return wheel_speed_; }
+  // [N m] torque available along a unit body axis for a control law whose per-axis limit is
+  // per_axis_max_torque (it scales the vector, so along ê it allows max/‖ê‖∞), the wheels' limit
+  // too unless ideal. For Guidance::setTorqueCapability; refers to this object.
+  std::function<double(const Vec3&)> torqueCapability(double per_axis_max_torque) const;
+
+ private:
+  Eigen::VectorXd speedVector() const;
+  std::vector<WheelSpec> wheels_;
+  WheelAllocator allocator_;
+  std::vector<double> rotor_momentum_;  // [N m s] g_k, dead-reckoned
+  std::vector<double> wheel_speed_;     // [rad/s] Ω_k relative to the body, from g_k and ω̂
+};
+
 class ControllerCore {
  public:
   explicit ControllerCore(const ControllerConfig& config);
@@ -106,15 +174,12 @@ class ControllerCore {
 
   const ControllerConfig& config() const { return config_; }
   const Mekf& mekf() const { return mekf_; }
-  const std::vector<double>& wheelSpeedEstimate() const { return wheel_speed_; }
-  std::int64_t rejectedCommands() const { return rejected_commands_; }
+  const std::vector<double>& wheelSpeedEstimate() const { return wheels_.speeds(); }
+  std::int64_t rejectedCommands() const { return commands_.unknownVerbs(); }
 
  private:
   bool estimatorInitialised() const;
   AttitudeEstimate currentEstimate() const;
-  // Applies a command now; false if it needs an attitude estimate that does not exist yet.
-  bool apply(const GuidanceCommand& command, SimMicros t_c, const AttitudeEstimate& estimate);
-  void updateWheelSpeeds(const Vec3& omega_b);
 
   ControllerConfig config_;
   Mekf mekf_;
@@ -122,16 +187,11 @@ class ControllerCore {
   bool have_truth_ = false;
   Guidance guidance_;
   QuaternionFeedbackControl control_law_;
-  WheelAllocator allocator_;
-  std::size_t next_scheduled_ = 0;
-  bool first_step_ = true;
-  std::deque<GuidanceCommand> pending_;  // waiting for the next control instant or an estimate
-  std::vector<double> rotor_momentum_;   // [N m s] g_k, dead-reckoned
-  std::vector<double> wheel_speed_;      // [rad/s] Ω_k relative to the body, from g_k and ω̂
+  WheelDeadReckoning wheels_;
+  GuidanceCommands commands_;
   SimMicros last_gyro_utime_ = -1;
   SimMicros last_star_update_utime_ = -1;  // exposure time of the last accepted measurement
   Vec3 last_gyro_rate_b_ = Vec3::Zero();
-  std::int64_t rejected_commands_ = 0;
 };
 
 // ---- messages <-> model structs ------------------------------------------------------------
@@ -165,8 +225,11 @@ class LockstepInputQueue {
   SimMicros firstControlInstant() const;
   // Names of the channels (GYRO, STAR_TRACKER, ATT_TRUTH) whose due message by t_c is missing.
   std::vector<std::string> missingBy(SimMicros t_c) const;
-  // Feeds every held input with sim_utime <= t_c to core, in time order, ties GYRO first.
-  void deliverUpTo(SimMicros t_c, ControllerCore& core);
+  // Feeds every held input with sim_utime <= t_c to the controller (ControllerCore or any type
+  // with its onTruth / onGyro / onStarTracker), in time order; at equal times truth first (it is
+  // the source the sensors sampled), then GYRO, then STAR_TRACKER (protocol.md).
+  template <class Controller>
+  void deliverUpTo(SimMicros t_c, Controller& controller);
 
  private:
   struct Entry {
@@ -185,5 +248,30 @@ class LockstepInputQueue {
   SimMicros delivered_until_ = -1;
   std::multimap<SimMicros, Entry> gyro_, star_, truth_;
 };
+
+template <class Controller>
+void LockstepInputQueue::deliverUpTo(SimMicros t_c, Controller& controller) {
+  delivered_until_ = std::max(delivered_until_, t_c);
+  while (true) {
+    const SimMicros tg = gyro_.empty() ? INT64_MAX : gyro_.begin()->first;
+    const SimMicros ts = star_.empty() ? INT64_MAX : star_.begin()->first;
+    const SimMicros tt = truth_.empty() ? INT64_MAX : truth_.begin()->first;
+    const SimMicros t = std::min({tg, ts, tt});
+    if (t == INT64_MAX || t > t_c) return;
+    if (tt == t) {
+      const Entry e = truth_.begin()->second;
+      truth_.erase(truth_.begin());
+      if (e.usable) controller.onTruth(t, e.q_ib, e.omega_b);
+    } else if (tg == t) {
+      const Entry e = gyro_.begin()->second;
+      gyro_.erase(gyro_.begin());
+      if (e.usable) controller.onGyro(e.gyro);
+    } else {
+      const Entry e = star_.begin()->second;
+      star_.erase(star_.begin());
+      if (e.usable) controller.onStarTracker(e.star);
+    }
+  }
+}
 
 }  // namespace attsim

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "controller/controller_config.hpp"
 #include "core/scenario.hpp"
@@ -33,6 +35,27 @@ TEST(ControllerConfig, ScenarioMapsRatesWheelsGainsAndSchedule) {
   EXPECT_TRUE(c.mekf.initial_bias_b.isZero());
   EXPECT_GE(c.mekf.initial_bias_sigma,
             s.getVec3("sensors.gyro.initial_bias_b").cwiseAbs().maxCoeff());
+}
+
+// The gyro's Gauss-Markov bias (σ_b, τ) reaches the MEKF as rate random walk of the same
+// short-term increments, Var[b(t+Δt) - b(t)] -> 2σ_b²Δt/τ: σ_u² = rrw² + 2σ_b²/τ; the prior
+// covers the turn-on bias and the Gauss-Markov σ together. Without one, rrw passes unchanged.
+TEST(ControllerConfig, GaussMarkovBiasReachesTheMekfAsRateRandomWalk) {
+  const double sigma_b = 2.4e-5, tau = 300.0, rrw = 1e-8, b0 = 3e-5;  // as set below
+  const ControllerConfig c = controllerConfigFromScenario(Scenario::load(
+      "", {"sensors.gyro.bias_instability=2.4e-5", "sensors.gyro.bias_correlation_time=300",
+           "sensors.gyro.rrw=1e-8", "sensors.gyro.initial_bias_b=[3e-5, 0, 0]"}));
+  // Random walk over Δt = τ/1000: increment variance σ_u² Δt vs the Gauss-Markov
+  // 2σ_b²(1 - e^{-Δt/τ}) + rrw² Δt, equal to first order in Δt/τ (relative 5e-4 here).
+  const double dt = tau / 1000.0;
+  const double gm_increment_var =
+      2.0 * sigma_b * sigma_b * (1.0 - std::exp(-dt / tau)) + rrw * rrw * dt;
+  EXPECT_NEAR(c.mekf.gyro_rrw * c.mekf.gyro_rrw * dt / gm_increment_var, 1.0, 1e-3);
+  EXPECT_NEAR(c.mekf.initial_bias_sigma * c.mekf.initial_bias_sigma, b0 * b0 + sigma_b * sigma_b,
+              1e-9 * b0 * b0);
+  const Scenario plain = Scenario::load("");
+  ASSERT_EQ(plain.getDouble("sensors.gyro.bias_instability"), 0.0);
+  EXPECT_EQ(controllerConfigFromScenario(plain).mekf.gyro_rrw, plain.getDouble("sensors.gyro.rrw"));
 }
 
 TEST(ControllerConfig, EmptyWheelListMeansIdealActuatorWithNoWheelTorques) {
@@ -165,6 +188,127 @@ TEST(ControllerCore, SilentGyroIsBridgedOnTheLastRateAndFlagged) {
   EXPECT_NE(out.estimate.state, EstimatorState::kTracking);
   // Coasted on the last rate: about 1e-3 rad/s × 0.99 s about z.
   EXPECT_NEAR(out.estimate.q_ib.toRotationVector().z(), 0.99e-3, 1e-5);
+}
+
+// ---- the pieces both controller processes share (controller_config.hpp) ------------------------
+
+// Angular momentum: the body torque the wheels exert is the reaction to their own, so over any
+// sequence of commands the dead-reckoned wheel momentum Σ a_k g_k changes by minus the body-torque
+// impulse (-A τ = u per step), as long as no motor torque is clipped.
+TEST(WheelDeadReckoning, WheelMomentumTakesMinusTheBodyTorqueImpulse) {
+  const ControllerConfig c = controllerConfigFromScenario(Scenario::load(""));
+  WheelDeadReckoning wheels(c.allocation);
+  ASSERT_FALSE(wheels.ideal());
+  const double dt_s = c.control.periodSeconds();
+  const Vec3 omega_b(1e-3, -2e-3, 5e-4);  // [rad/s] a constant rate estimate
+  Vec3 impulse_b = Vec3::Zero();
+  for (int k = 0; k < 200; ++k) {
+    wheels.updateSpeeds(omega_b);
+    const Vec3 u_b = 1e-3 * Vec3(std::sin(0.1 * k), std::cos(0.07 * k), 0.5);  // [N m]
+    const WheelStep step = wheels.allocate(u_b, dt_s);
+    ASSERT_EQ(step.wheel_torque.size(), static_cast<Eigen::Index>(c.allocation.wheels.size()));
+    impulse_b += u_b * dt_s;
+  }
+  // g_k = Jw_k (Ω_k + a_k·ω): recover the absolute momentum from the speeds.
+  wheels.updateSpeeds(omega_b);
+  Vec3 h_wheels_b = Vec3::Zero();
+  for (std::size_t k = 0; k < c.allocation.wheels.size(); ++k) {
+    const WheelSpec& w = c.allocation.wheels[k];
+    h_wheels_b += w.axis_b * w.inertia * (wheels.speeds()[k] + w.axis_b.dot(omega_b));
+  }
+  // 200 pseudo-inverse solves and sums of ~5e-3 N m s: agreement to rounding (~1e-16 each).
+  constexpr double kMomentumTolerance = 1e-13;  // [N m s]
+  EXPECT_LT((h_wheels_b + impulse_b).norm(), kMomentumTolerance)
+      << h_wheels_b.transpose() << " vs impulse " << impulse_b.transpose();
+  EXPECT_GT(impulse_b.norm(), 1e-3);  // [N m s] a real impulse, far above the tolerance
+}
+
+TEST(WheelDeadReckoning, NoWheelsAllocateNothingAndCapabilityIsTheLawsLimit) {
+  WheelAllocationParams none;
+  none.wheels.clear();
+  WheelDeadReckoning wheels(none);
+  EXPECT_TRUE(wheels.ideal());
+  wheels.updateSpeeds(Vec3(0.1, 0, 0));
+  const WheelStep step = wheels.allocate(Vec3(1, 2, 3), 0.05);
+  EXPECT_EQ(step.wheel_torque.size(), 0);
+  EXPECT_TRUE(step.note.empty());
+  EXPECT_TRUE(wheels.wheelMomentum_b().isZero());
+  // Per-axis limit 0.1 N m scales the vector: along (1, 1, 0)/√2 it allows 0.1 √2.
+  EXPECT_DOUBLE_EQ(wheels.torqueCapability(0.1)(Vec3(1, 1, 0).normalized()), 0.1 * std::sqrt(2.0));
+}
+
+// At equal simulation times truth comes first (the source the sensors sampled), then GYRO, then
+// STAR_TRACKER (protocol.md); an input at or before an instant already delivered (a restarted
+// publisher replaying its stream) is dropped, never applied twice.
+TEST(LockstepInputQueue, DeliversInTimeOrderTruthGyroStarTrackerAndDropsLateRepeats) {
+  ControllerConfig c = controllerConfigFromScenario(Scenario::load(""));
+  LockstepInputQueue q(c);
+  struct Recorder {
+    std::vector<std::string> seen;
+    void onTruth(SimMicros t, const Quaternion&, const Vec3&) {
+      seen.push_back("T" + std::to_string(t / kMs));
+    }
+    void onGyro(const GyroIncrement& g) { seen.push_back("G" + std::to_string(g.sim_utime / kMs)); }
+    void onStarTracker(const StarTrackerMeasurement& m) {
+      seen.push_back("S" + std::to_string(m.exposure_sim_utime / kMs));
+    }
+  } recorder;
+  GyroIncrement g;
+  StarTrackerMeasurement m;
+  m.exposure_sim_utime = 10 * kMs;
+  q.addStarTracker(20 * kMs, m, true);
+  g.sim_utime = 20 * kMs;
+  q.addGyro(20 * kMs, g, true);
+  q.addTruth(20 * kMs, Quaternion::identity(), Vec3::Zero(), true);
+  g.sim_utime = 10 * kMs;
+  q.addGyro(10 * kMs, g, true);
+  g.sim_utime = 60 * kMs;
+  q.addGyro(60 * kMs, g, true);  // after t_c: held
+  g.sim_utime = 30 * kMs;
+  q.addGyro(30 * kMs, g, false);  // rejected for content: counts, never applied
+  q.deliverUpTo(50 * kMs, recorder);
+  EXPECT_EQ(recorder.seen, (std::vector<std::string>{"G10", "T20", "G20", "S10"}));
+  g.sim_utime = 40 * kMs;
+  q.addGyro(40 * kMs, g, true);  // a late repeat of an instant already delivered
+  q.deliverUpTo(100 * kMs, recorder);
+  EXPECT_EQ(recorder.seen, (std::vector<std::string>{"G10", "T20", "G20", "S10", "G60"}));
+}
+
+// controller.estimator: truth takes ATT_TRUTH in place of STAR_TRACKER (found stalled: a
+// lockstep run with the truth estimator waited for the tracker at t = 0 until its timeout).
+TEST(LockstepInputQueue, TruthEstimatorOwesAttTruthAndNotTheStarTracker) {
+  const ControllerConfig c =
+      controllerConfigFromScenario(Scenario::load("", {"controller.estimator=truth"}));
+  ASSERT_EQ(c.star_tracker_latency_us, 0);  // the tracker's t = 0 sample is published at 0
+  LockstepInputQueue q(c);
+  EXPECT_EQ(q.missingBy(0), (std::vector<std::string>{"GYRO", "ATT_TRUTH"}));
+  GyroIncrement g;
+  g.valid = false;
+  q.addGyro(0, g, true);
+  EXPECT_EQ(q.missingBy(0), (std::vector<std::string>{"ATT_TRUTH"}));
+  q.addTruth(0, Quaternion::identity(), Vec3::Zero(), true);
+  EXPECT_TRUE(q.missingBy(0).empty());
+}
+
+// A controller's first control instant mid-run (a restart) takes only the scheduled command in
+// force; a command that needs an attitude waits for one, damping the rate meanwhile, and keeps
+// its place ahead of later live commands.
+TEST(GuidanceCommands, FirstInstantTakesTheModeInForceAndAttitudeCommandsWait) {
+  const ControllerConfig c = controllerConfigFromScenario(Scenario::load(""));
+  ASSERT_GE(c.schedule.size(), 3u);
+  GuidanceCommands commands(c);
+  Guidance guidance(c.guidance);
+  const SimMicros t_c = c.schedule[1].at_sim_utime + 50 * kMs;  // just after the slew's start
+  commands.applyDue(t_c, guidance, false, Quaternion::identity());
+  EXPECT_EQ(guidance.mode(), GuidanceMode::kDetumble) << "the slew needs an attitude";
+  GuidanceCommand idle;
+  idle.verb = "idle";
+  commands.push(idle);
+  commands.applyDue(t_c + 50 * kMs, guidance, false, Quaternion::identity());
+  EXPECT_EQ(guidance.mode(), GuidanceMode::kDetumble) << "the live idle waits behind the slew";
+  commands.applyDue(t_c + 100 * kMs, guidance, true, Quaternion::identity());
+  EXPECT_EQ(guidance.mode(), GuidanceMode::kIdle) << "slew applied, then the live idle";
+  EXPECT_EQ(commands.unknownVerbs(), 0);
 }
 
 }  // namespace
