@@ -17,7 +17,8 @@ foreach(case
     HeartbeatSeqGapsCountTheGapsOfALossyStream
     KillNineLeavesEverythingUpToTheLastFlushReadable
     SplitPartsStayUnderTheLimitAndReadBackWhole
-    LcmLoggerAndLcmLogplayerInteroperate)
+    LcmLoggerAndLcmLogplayerInteroperate
+    ReplayFastRepublishesEveryLoggedPayloadUnchanged)
   attsim_add_netns_test(NAME LoggerProcess.${case}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/logger_process_test.sh ${case}
       $<TARGET_FILE:attsim-logger> $<TARGET_FILE:attsim_log_cli>

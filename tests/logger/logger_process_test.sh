@@ -279,6 +279,26 @@ case "$case_name" in
     same_payloads_in_order "$work/b2_csv/GYRO.csv" "$work/c_csv/GYRO.csv" || fail "replayed payloads differ"
     echo "ok: replayed payloads identical"
     ;;
+  ReplayFastRepublishesEveryLoggedPayloadUnchanged)
+    # attsim replay --fast (as fast as possible) of one channel, recorded by a second attsim-logger
+    # (whose queue keeps bursts): every GYRO payload comes back, unchanged and in order.
+    start_logger "$work/a.lcm" --clock realtime
+    "$publisher" --lcm-url "$url" --count 1000 --rate 1000 --linger 0.3 > /dev/null
+    stop_logger
+    start_logger "$work/d.lcm" --clock realtime
+    start=$(date +%s.%N)
+    "$cli" replay "$work/a.lcm" --lcm-url "$url" --channels GYRO --fast
+    end=$(date +%s.%N)
+    echo "replayed 1000 GYRO messages (1 s of log time) in $(echo "$end - $start" | bc -l | cut -c1-5) s"
+    sleep 0.3
+    stop_logger
+    "$cli" export "$work/a.lcm" --csv "$work/a_csv" --channels GYRO > /dev/null
+    "$cli" export "$work/d.lcm" --csv "$work/d_csv" --channels GYRO > /dev/null
+    check "GYRO rows replayed" "$(( $(wc -l < "$work/d_csv/GYRO.csv") - 1 ))" -eq 1000
+    cmp -s <(cut -d, -f2- "$work/a_csv/GYRO.csv") <(cut -d, -f2- "$work/d_csv/GYRO.csv") ||
+      fail "replayed payloads differ"
+    echo "ok: replayed payloads identical"
+    ;;
   FullSpeedLockstepRunOfDynamicsAndSensorsHasZeroGaps)
     # The real processes at full lockstep speed (controller disabled: torque-free dynamics plus
     # sensors), with 2 % datagram loss; the dynamics is held back by LOG_PROGRESS.
