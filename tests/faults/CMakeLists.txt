@@ -110,7 +110,8 @@ add_dependencies(fault_lossy_bus_tests attsim attsim-dynamics attsim-gyro attsim
 foreach(case
     LockstepTruthUnderFivePercentLossIsByteIdentical
     LockstepTruthUnderTwentyPercentLossIsByteIdentical
-    RealtimeHoldUnderLossDuplicationAndReorderingStaysWithinTwiceLossFree)
+    RealtimeHoldUnderLossDuplicationAndReorderingStaysWithinTwiceLossFree
+    RealtimeBusDownForTwoSecondsTheRunSummaryNamesTheOutage)
   attsim_add_netns_test(NAME Faults.LossyBus.${case}
     COMMAND fault_lossy_bus_tests --gtest_filter=LossyBus.${case}
     TIMEOUT 120 LABELS faults)

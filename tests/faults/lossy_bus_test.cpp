@@ -46,15 +46,17 @@ constexpr std::int64_t kFigureFromUs = 5'000'000;
 // [-] issue 10: the lossy run's hold error may be at most this many times the loss-free one's.
 constexpr double kAllowedPointingRatio = 2.0;
 
-// nft input-path loss in this namespace (removed by the destructor).
+// nft input-path loss in this namespace (removed by the destructor); 100: the bus is down.
 class NftLoss {
  public:
   explicit NftLoss(int percent) {
     const std::string rule =
         "nft add table inet attsim_faults && "
         "nft add chain inet attsim_faults in '{ type filter hook input priority 0; }' && "
-        "nft add rule inet attsim_faults in udp dport 7667 numgen random mod 100 '<' " +
-        std::to_string(percent) + " drop";
+        "nft add rule inet attsim_faults in udp dport 7667 " +
+        (percent >= 100 ? std::string()  // all: numgen's range ends at 99
+                        : "numgen random mod 100 '<' " + std::to_string(percent)) +
+        " drop";
     ok_ = std::system(rule.c_str()) == 0;
   }
   ~NftLoss() { [[maybe_unused]] const int r = std::system("nft delete table inet attsim_faults"); }
@@ -285,6 +287,46 @@ TEST_F(LossyBus, RealtimeHoldUnderLossDuplicationAndReorderingStaysWithinTwiceLo
     ++checked;
   }
   EXPECT_GT(checked, 5);
+}
+
+// Issue 10 item 5, in a normal `attsim run`: the whole bus down for 2 s of a realtime run (every
+// datagram dropped on input): the run goes on, and its summary (summary.json log_summary.outages
+// and the end-of-run lines) names the outage of each sensor channel with its sim time span.
+TEST_F(LossyBus, RealtimeBusDownForTwoSecondsTheRunSummaryNamesTheOutage) {
+  constexpr double kOutageS = 2.0;       // [s] bus down (issue 10)
+  constexpr double kOutageAtSimS = 6.0;  // [s] sim time it goes down
+  const fs::path run_dir = work_ / "outage";
+  SimTimeWatch watch;
+  const pid_t launcher =
+      startAttsim({"run", (work_ / "realtime.yaml").string(), "--clock", "realtime", "--out",
+                   run_dir.string(), "--progress", "none", "--no-report"},
+                  work_);
+  ASSERT_TRUE(watch.waitFor(static_cast<std::int64_t>(kOutageAtSimS * 1e6), kRunTimeoutS));
+  {
+    NftLoss down(100);
+    ASSERT_TRUE(down.ok());
+    std::this_thread::sleep_for(std::chrono::duration<double>(kOutageS));
+  }
+  const int code = waitExit(launcher, kRunTimeoutS);
+  const std::string out = readText(work_ / "attsim.stdout");
+  EXPECT_EQ(code, 0) << out << readText(work_ / "attsim.stderr");
+  const nlohmann::json s = readSummary(run_dir);
+  EXPECT_EQ(s.value("status", ""), "complete");
+  std::map<std::string, nlohmann::json> outages;
+  for (const auto& o : s["log_summary"]["outages"]) {
+    std::printf("[ measured ] summary: %s\n", o.value("text", "").c_str());
+    outages[o.value("channel", "")] = o;
+  }
+  for (const char* channel : {"ATT_TRUTH", "GYRO", "STAR_TRACKER"}) {
+    ASSERT_EQ(outages.count(channel), 1U) << channel << ": " << s["log_summary"].dump(1);
+    const nlohmann::json& o = outages[channel];
+    EXPECT_GT(o.value("duration_s", 0.0), 0.8 * kOutageS) << channel;
+    EXPECT_LT(o.value("duration_s", 0.0), 2.0 * kOutageS) << channel;
+    // It began around the instant the bus went down (the watch saw that sim time first).
+    EXPECT_GE(o.value("to_sim_s", 0.0), kOutageAtSimS) << channel;
+    EXPECT_NE(out.find("input outage: " + o.value("text", std::string("?"))), std::string::npos)
+        << out;
+  }
 }
 
 }  // namespace
