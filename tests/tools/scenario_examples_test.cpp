@@ -9,6 +9,7 @@
 #include <map>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/quaternion.hpp"
@@ -220,11 +221,14 @@ TEST(ScenarioExamples, MomentumBuildUpMatchesTheGravityGradientImpulse) {
               gg_impulse_i.norm(), kDurationS, r.records.back().max_wheel_speed_fraction);
 }
 
-// The MEMS-grade gyro (ARW 276x the default, a 5 °/h Gauss-Markov bias the MEKF does not model:
-// sensors.gyro.rrw is 0): the attitude drifts between star-tracker samples, so the estimate is
-// several times worse than with the default gyro, and the filter knows it: its 3σ still covers
-// the error (the covariance grows with the ARW it is given).
-TEST(ScenarioExamples, MemsGyroEstimatesWorseThanTheDefaultAndItsSigmaCoversIt) {
+// The MEMS-grade gyro (ARW 276x the default, a 5 °/h Gauss-Markov bias, sensors.gyro.rrw 0): the
+// attitude drifts between star-tracker samples and coasts on this gyro while the tracker is blind
+// in the slew (120-157 s), so the estimate is several times worse than with the default gyro, and
+// the filter knows it. The MEKF models the bias as a random walk and is given the Gauss-Markov
+// wander as σ_u² = 2σ_b²/τ (controller_config.cpp). Measured (in-process, 50-200 s): mean NEES
+// 5.6; without that term (σ_u = rrw = 0, as before) 7.3, inside the bounds too, but the coast
+// error was larger (x axis 97" RMS against a claimed 63", now 54" against 71"; total 81" -> 64").
+TEST(ScenarioExamples, MemsGyroEstimatesWorseThanTheDefaultAndTheFilterIsConsistent) {
   const std::vector<std::string> window{"run.duration=200"};
   InProcessOptions options;
   options.window_start_s = 50.0;
@@ -235,9 +239,43 @@ TEST(ScenarioExamples, MemsGyroEstimatesWorseThanTheDefaultAndItsSigmaCoversIt) 
   constexpr double kWorseFactor = 5.0;  // ARW ratio 276: √276 ≈ 17 in the drift per sample
   EXPECT_GT(m.summary.estimation_rms_b.norm(), kWorseFactor * d.summary.estimation_rms_b.norm());
   EXPECT_GT(m.summary.fraction_within_3sigma, 0.95);
-  std::printf("estimation RMS default %.2f\" MEMS %.2f\" (norm), MEMS within 3σ %.3f\n",
+  // Consistency: NEES of x = [δθ; Δβ] is χ²(6) for a consistent filter; the time mean over the
+  // window must lie in the single-run 95 % interval of χ²(6) (REFERENCES.md: [1.24, 14.45]).
+  constexpr double kNeesLower = 1.24, kNeesUpper = 14.45;
+  ASSERT_GT(m.summary.nees_samples, 1000);
+  EXPECT_GT(m.summary.mean_nees, kNeesLower);
+  EXPECT_LT(m.summary.mean_nees, kNeesUpper);
+  // The same in each phase: the held attitude before the slew, the slew (tracker blind, coasting
+  // on the gyro) and the hold after it: window mean NEES below the χ²(6) bound, per-axis RMS error
+  // below 3 times the filter's RMS σ.
+  for (const auto& [t0, t1] :
+       std::vector<std::pair<double, double>>{{60.0, 115.0}, {120.0, 160.0}, {170.0, 200.0}}) {
+    Vec3 error_sq = Vec3::Zero(), sigma_sq = Vec3::Zero();
+    int n = 0;
+    double nees = 0.0;
+    for (const StepRecord& rec : m.records) {
+      if (rec.t_s < t0 || rec.t_s >= t1 || !rec.estimator_initialised) continue;
+      error_sq += rec.estimation_error_b.cwiseAbs2();
+      sigma_sq += rec.sigma_att_rad.cwiseAbs2();
+      nees += rec.nees;
+      ++n;
+    }
+
+    ASSERT_GT(n, 0);
+    EXPECT_LT(nees / n, kNeesUpper) << t0 << " s";
+    for (int i = 0; i < 3; ++i)
+      EXPECT_LT(std::sqrt(error_sq[i] / n), 3.0 * std::sqrt(sigma_sq[i] / n)) << t0 << " s, axis " << i;
+    std::printf("MEMS %.0f-%.0f s: NEES %.2f, RMS %.1f %.1f %.1f\" vs filter σ %.1f %.1f %.1f\"\n",
+                t0, t1, nees / n,
+                std::sqrt(error_sq[0] / n) * kArcsecPerRad, std::sqrt(error_sq[1] / n) * kArcsecPerRad,
+                std::sqrt(error_sq[2] / n) * kArcsecPerRad, std::sqrt(sigma_sq[0] / n) * kArcsecPerRad,
+                std::sqrt(sigma_sq[1] / n) * kArcsecPerRad, std::sqrt(sigma_sq[2] / n) * kArcsecPerRad);
+  }
+  std::printf("estimation RMS default %.2f\" MEMS %.2f\" (norm), MEMS within 3σ %.3f, mean NEES "
+              "%.2f over %d instants\n",
               d.summary.estimation_rms_b.norm() * kArcsecPerRad,
-              m.summary.estimation_rms_b.norm() * kArcsecPerRad, m.summary.fraction_within_3sigma);
+              m.summary.estimation_rms_b.norm() * kArcsecPerRad, m.summary.fraction_within_3sigma,
+              m.summary.mean_nees, m.summary.nees_samples);
 }
 
 // Data-sheet units are converted on load (0.3 °/√h = 0.3 π/180 / 60 rad/√s) and the run works.
