@@ -54,7 +54,10 @@ constexpr std::size_t kMaxPeriodsPerWindow = 16384;
 
 PeriodStats::PeriodStats(double configured_rate_hz) {
   setConfiguredRate(configured_rate_hz);
-  periods_s_.reserve(kMaxPeriodsPerWindow);
+  // Written once, not only reserved: a reservation this size is its own mmap whose pages become
+  // resident only as they are first written, so RSS still rose with each larger window.
+  periods_s_.assign(kMaxPeriodsPerWindow, 0.0);
+  periods_s_.clear();
 }
 
 void PeriodStats::setConfiguredRate(double configured_rate_hz) {
