@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <string>
@@ -132,8 +133,18 @@ class Recorder {
       if (stream.scheduled) most_complete = std::max(most_complete, stream.complete_sim_utime);
     }
     std::vector<SequenceTracker::Key> give_up;
-    for (const auto& [key, stream] : tracker_.streams()) {
+    for (auto it = tracker_.streams().begin(); it != tracker_.streams().end(); ++it) {
+      const auto& [key, stream] = *it;
       if (!stream.scheduled) continue;
+      // A stream with a newer publisher_id on its channel is retired (its publisher died and was
+      // restarted): never ask for it. A request names the channel, not the publisher, so the
+      // restarted one answers with its own messages from that seq on; asking for the retired
+      // stream's tail every retry period (it lags for ever) flooded a lockstep run after a
+      // dynamics restart with its history (1.78 M duplicate truth copies, ~0.7x real time).
+      if (const auto next = std::next(it);
+          next != tracker_.streams().end() && next->first.first == key.first) {
+        continue;
+      }
       HoleState& hole = holes_[key];
       if (!stream.early.empty()) {
         if (!hole.active || hole.front != stream.next_contiguous) {
