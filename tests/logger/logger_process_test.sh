@@ -26,6 +26,9 @@ fail() {
   [[ -f "$work/logger.err" ]] && tail -n 40 "$work/logger.err" >&2
   exit 1
 }
+# bc does the arithmetic below; without it a condition such as the freeze case's would be
+# silently false (a fresh Debian 12 chroot had no bc before scripts/setup named it).
+command -v bc > /dev/null || fail "bc is not installed (scripts/setup installs it)"
 check() { # check DESCRIPTION ACTUAL OP EXPECTED
   if ! [ "$2" "$3" "$4" ]; then fail "$1: got $2, want $3 $4"; fi
   echo "ok: $1 = $2"

@@ -20,6 +20,9 @@ url="udpm://239.255.76.67:7667?ttl=0"
 scenario=$(cd "$(dirname "$0")/../../scenarios" && pwd)/slew_only.yaml
 
 fail() { echo "FAIL [$case_name]: $*" >&2; exit 1; }
+# bc does the arithmetic below; without it a condition such as the freeze case's would be
+# silently false (a fresh Debian 12 chroot had no bc before scripts/setup named it).
+command -v bc > /dev/null || fail "bc is not installed (scripts/setup installs it)"
 
 # 40 s of the slew-only scenario (hold, then a 90 deg slew from t = 10 s) in lockstep, recorded by
 # attsim-logger: what `attsim run` starts, started here directly (instance 1 each).
