@@ -66,8 +66,14 @@ class Recorder {
         options_(options),
         writer_(output, static_cast<std::int64_t>(options.split_mb * 1024.0 * 1024.0),
                 new_segment),
-        tracker_(/*owed_from_seq0=*/lockstep),
-        lockstep_(lockstep) {}
+        // A restarted logger (a new segment) starts each stream at the first seq it hears: what
+        // was published while no logger ran is in the previous part or, when the publishers'
+        // resend histories no longer hold it, a hole `attsim log info` reports over the parts.
+        // Owed from seq 0 it waited on messages nobody held any more until the dynamics, held
+        // by flow control since the kill, hit its lockstep timeout (2 of 3 runs).
+        tracker_(/*owed_from_seq0=*/lockstep && !new_segment),
+        lockstep_(lockstep),
+        restarted_(new_segment) {}
 
   void writeScenarioEvent(const attsim::Scenario& scenario, const std::string& run_id) {
     attsim::scenario_t event{};
@@ -128,6 +134,21 @@ class Recorder {
   // but not re-requested: their publishers do not keep them for resends.
   void serviceResends() {
     const double now_s = attsim::monotonicNow();
+    if (restarted_ && !heardScheduled()) {
+      // A restarted logger in lockstep hears nothing by itself: the dynamics holds at its window
+      // since the kill (flow control) and so does everyone waiting on it. Ask every scheduled
+      // channel's owner for what its resend history still holds (from seq 0: it sends what it
+      // has); the first seq heard starts each stream, the rest is the hole log info reports.
+      if (now_s >= restart_request_s_) {
+        for (const char* channel : {"ATT_TRUTH", "GYRO", "STAR_TRACKER", "ACTUATOR_CMD",
+                                    "ATT_ESTIMATE", "ATT_REFERENCE"}) {
+          node_.requestResend(channel, 0, -1);
+          ++resend_requests_;
+        }
+        restart_request_s_ = now_s + kRestartRequestS;
+      }
+      return;
+    }
     std::int64_t most_complete = -1;
     for (const auto& [key, stream] : tracker_.streams()) {
       if (stream.scheduled) most_complete = std::max(most_complete, stream.complete_sim_utime);
@@ -350,6 +371,17 @@ class Recorder {
   attsim::logger::LogFileWriter writer_;
   SequenceTracker tracker_;
   bool lockstep_ = false;  // lockstep: publisher ids are --instance numbers
+  bool restarted_ = false;  // a restart (--instance > 1): writes a new segment
+  // [s wall] between a restarted logger's requests while it has heard no scheduled message.
+  static constexpr double kRestartRequestS = 0.5;
+  double restart_request_s_ = 0.0;
+
+  bool heardScheduled() const {
+    for (const auto& [key, stream] : tracker_.streams()) {
+      if (stream.scheduled) return true;
+    }
+    return false;
+  }
   std::map<SequenceTracker::Key, HoleState> holes_;
   std::int64_t last_reported_complete_ = -1;
   bool write_failed_ = false;            // a write or flush failed (disk full): nothing more is written

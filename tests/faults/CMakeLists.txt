@@ -90,6 +90,7 @@ foreach(case
     LockstepGyroKilledMidSlewRejoinsAndTheSlewCompletes
     LockstepStarTrackerKilledMidSlewRejoinsAndTheSlewCompletes
     LockstepControllerKilledMidSlewTheSlewCompletesAndSettles
+    LockstepLoggerKilledStartsANewSegmentAndLogInfoReportsTheGap
     RealtimeDynamicsKilledResumesFromTheCheckpointState
     RealtimeControllerKilledInHoldRegainsControlWithoutTransient
     RealtimeGyroKilledRejoins

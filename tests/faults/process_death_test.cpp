@@ -263,18 +263,14 @@ TEST_F(ProcessDeath, LockstepControllerKilledMidSlewTheSlewCompletesAndSettles) 
 }
 
 // The logger SIGKILLed mid-run in lockstep: the dynamics waits on LOG_PROGRESS while no logger
-// runs (flow control), so nothing is produced that no logger could record; the restarted logger
-// (--instance 2) keeps log.lcm, writes log.lcm.1 and, owed every stream from seq 0, gets back
-// from the publishers' histories what the killed one had not written. `attsim log info` over both
-// parts: every truth instant 0..80 s present, no seq gap (nothing hidden: nothing is missing).
-// DISABLED (not registered in CMake): passed 1 of 3 runs. In the failures the restarted logger,
-// owed every stream from seq 0, waited on GYRO seq 0..2183, which the gyro's resend history
-// (~512 deep) no longer held; it gives a hole up only after 0.5 x run.lockstep_timeout (15 s),
-// and the dynamics, waiting on LOG_PROGRESS since the kill, hit its 30 s lockstep timeout first
-// (summary: "no simulation progress for 40 s"). Needs: a restarted logger that gives up at once
-// what the owner no longer holds (a "not in history" answer), or starts a restarted stream at
-// the first seq it hears and records the hole.
-TEST_F(ProcessDeath, DISABLED_LockstepLoggerKilledStartsANewSegmentAndLogInfoReportsNoGap) {
+// runs (flow control), so the run does not run away from the log; the restarted logger
+// (--instance 2) keeps log.lcm, writes log.lcm.1 and starts each stream at the first seq it
+// hears (owed from seq 0 it waited on messages no resend history held any more until the
+// dynamics hit its lockstep timeout). What was published while no logger ran is either in a part
+// (the killed logger's unflushed tail is lost with it) or a hole: `attsim log info` over both
+// parts must report exactly as many ATT_TRUTH seq gaps as truth instants are missing — the gap
+// reported, not hidden.
+TEST_F(ProcessDeath, LockstepLoggerKilledStartsANewSegmentAndLogInfoReportsTheGap) {
   const fs::path killed = run("killed", scenario(kSlewScenario), "lockstep", "logger", kKillAtS);
   EXPECT_TRUE(fs::exists(killed / "log.lcm.1"));
   const auto truth = readTruth(killed / "log.lcm");
@@ -293,15 +289,21 @@ TEST_F(ProcessDeath, DISABLED_LockstepLoggerKilledStartsANewSegmentAndLogInfoRep
   ASSERT_EQ(std::system(command.c_str()), 0);
   const nlohmann::json j = nlohmann::json::parse(readText(info), nullptr, false);
   ASSERT_FALSE(j.is_discarded()) << readText(info);
+  std::int64_t truth_gaps = -1;
+  for (const auto& c : j["channels"]) {
+    if (c.value("channel", std::string()) == "ATT_TRUTH") truth_gaps = c.value("seq_gaps", -1);
+  }
+  constexpr std::size_t kInstants = 8001;  // every truth instant of 0..80 s at 100 Hz
   std::printf("[ measured ] logger killed at %.2f s: %zu truth events (%zu in log.lcm.1), %zu "
-              "distinct instants; log info seq_gaps %lld, outages %lld\n",
-              killed_at_us_ * 1e-6, truth.size(), in_second_part, instants.size(),
+              "distinct instants of %zu; log info ATT_TRUTH seq_gaps %lld, all seq_gaps %lld, "
+              "outages %lld\n",
+              killed_at_us_ * 1e-6, truth.size(), in_second_part, instants.size(), kInstants,
+              static_cast<long long>(truth_gaps),
               static_cast<long long>(j.value("seq_gaps", std::int64_t{-1})),
               static_cast<long long>(j.value("outages", std::int64_t{-1})));
   EXPECT_GT(in_second_part, 0U);
-  EXPECT_EQ(instants.size(), 8001U);  // every truth instant of 0..80 s at 100 Hz
-  EXPECT_EQ(j.value("seq_gaps", std::int64_t{-1}), 0) << j.dump(1);
-  EXPECT_EQ(j.value("outages", std::int64_t{-1}), 0) << j.dump(1);
+  EXPECT_EQ(*instants.rbegin(), 80'000'000);  // the run completed and the restart logged its end
+  EXPECT_EQ(static_cast<std::int64_t>(kInstants - instants.size()), truth_gaps) << j.dump(1);
 }
 
 // ------------------------------------------------------------------------------------ realtime
