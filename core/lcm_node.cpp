@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <unordered_map>
 
@@ -94,6 +95,33 @@ bool plausibleRestartTime(const void* node, std::int64_t own_sim_utime, std::int
   if (seen.sim_utime < 0) return true;  // nothing sequenced yet: nothing to compare with
   return leadS(seen.sim_utime) <=
          kLeadS + kRestartLeadPerWallS * std::max(0.0, monotonicNow() - seen.wall_s);
+}
+
+// requestMissing on a channel where nothing has been heard yet (a lockstep consumer owed from seq
+// 0 waiting for its first input): the publisher has most likely not started, so asking every few
+// ms is noise. The controller did so for the ~1 s between its start and the dynamics' (attsim run
+// starts the dynamics last): 270 of a 120 s lockstep run's 434 RESEND requests, each multicast to
+// every process (issue 9). At most one such request per channel per this period; a lost first
+// message then costs at most this much once. Kept here, keyed by node, like g_sim_seen above.
+constexpr double kNothingHeardRequestS = 0.1;  // [s] wall time
+std::mutex g_nothing_heard_mutex;
+std::map<std::pair<const void*, std::string>, double> g_nothing_heard_request_s;
+
+// True (and noted) when node may send its "from seq 0" request on full_channel now.
+bool nothingHeardRequestDue(const void* node, const std::string& full_channel, double now_s) {
+  std::lock_guard<std::mutex> lock(g_nothing_heard_mutex);
+  auto [it, inserted] = g_nothing_heard_request_s.try_emplace({node, full_channel}, now_s);
+  if (inserted) return true;
+  if (now_s - it->second < kNothingHeardRequestS) return false;
+  it->second = now_s;
+  return true;
+}
+
+void forgetNothingHeardRequests(const void* node) {
+  std::lock_guard<std::mutex> lock(g_nothing_heard_mutex);
+  for (auto it = g_nothing_heard_request_s.begin(); it != g_nothing_heard_request_s.end();) {
+    it = it->first.first == node ? g_nothing_heard_request_s.erase(it) : std::next(it);
+  }
 }
 
 // Process-wide: SIGINT/SIGTERM set the flag and write a byte to the pipe, which every node's
@@ -196,6 +224,7 @@ LcmNode::~LcmNode() {
     std::lock_guard<std::mutex> lock(g_sim_seen_mutex);
     g_sim_seen.erase(this);
   }
+  forgetNothingHeardRequests(this);
   for (int& fd : wake_pipe_) {
     if (fd >= 0) close(fd);
     fd = -1;
@@ -445,9 +474,11 @@ bool LcmNode::requestMissing(const std::string& channel) {
     }
   }
   // Nothing received yet on a stream owed from seq 0 (e.g. the first messages went out before we
-  // subscribed): ask for everything, otherwise a lockstep run could wait forever at t = 0.
+  // subscribed): ask for everything, otherwise a lockstep run could wait forever at t = 0. At
+  // most once per kNothingHeardRequestS; true also when this call was held back, so that the
+  // caller does not fall back to a request of its own (requestResend(channel, 0, -1)).
   if (!sent && owed_from_start) {
-    sendResendRequest(full, 0, -1);
+    if (nothingHeardRequestDue(this, full, monotonicNow())) sendResendRequest(full, 0, -1);
     sent = true;
   }
   return sent;

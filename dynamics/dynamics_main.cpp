@@ -185,6 +185,10 @@ class DynamicsProcess {
         spdlog::info("step done at sim time {:.6f} s: paused", microsToSeconds(now_us));
       }
     }
+    // attsim run takes simulation time from heartbeats only (issue 9): say the end at once, not
+    // after the lockstep grace and logger wait below.
+    node_.setState(heartbeat_t::STATE_STOPPING, code == ExitCode::kOk ? "done" : "failed");
+    node_.publishHeartbeat();
     if (code == ExitCode::kOk && mode_ == ClockMode::Lockstep && !node_.stopRequested()) {
       // A consumer that lost the last datagrams can only ask for them while we are still here.
       node_.spinUntil([this] { return control_stop_; }, kEndGraceS);

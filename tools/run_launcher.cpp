@@ -18,7 +18,6 @@
 #include <set>
 #include <sstream>
 
-#include "attsim/attitude_truth_t.hpp"
 #include "attsim/heartbeat_t.hpp"
 #include "attsim/log_progress_t.hpp"
 #include "attsim/resend_request_t.hpp"
@@ -262,7 +261,7 @@ struct Craft {
   std::vector<ResolvedProcess> processes;
   std::int64_t seed = 0;
   std::int64_t truth_period_us = 0;
-  std::int64_t sim_utime = -1;  // latest truth instant seen
+  std::int64_t sim_utime = -1;  // newest simulation time of its dynamics' heartbeats
   bool has_dynamics = false;
   std::string key(const std::string& process) const {
     return name.empty() ? process : name + "." + process;
@@ -495,7 +494,7 @@ int runSimulation(const RunOptions& options) {
 
   std::map<std::string, HeartbeatTally> heartbeats;  // by process key
   std::int64_t log_complete_utime = -1;
-  // The slowest spacecraft's latest truth instant: the run's simulation time.
+  // The slowest spacecraft's newest heartbeat simulation time: the run's simulation time.
   auto simUtime = [&] {
     std::int64_t t = INT64_MAX;
     for (const Craft& craft : crafts) {
@@ -531,22 +530,14 @@ int runSimulation(const RunOptions& options) {
   for (const std::string& channel : heartbeat_channels) {
     node.lcm().subscribeFunction(channel, &HeartbeatSink::onMessage, &heartbeat_sink);
   }
-  // Truth from the newest publisher only: LcmNode then refuses a "restart" whose first message
-  // is far ahead of the run (a forged far-future ATT_TRUTH would end the run early; issue 10).
-  SubscribeOptions truth_options;
-  truth_options.newest_publisher_only = true;
-  for (Craft& craft : crafts) {
-    Craft* target = &craft;
-    node.subscribe<attitude_truth_t>(
-        craft.rel_prefix + "ATT_TRUTH",
-        [target](const attitude_truth_t& truth, const RxInfo&) {
-          target->sim_utime = std::max(target->sim_utime, truth.header.sim_utime);
-        },
-        truth_options);
-  }
+  // Simulation time comes from the dynamics' heartbeats only (above; the dynamics also sends one
+  // the moment its run loop ends, so the end is seen at once). The launcher used to decode every
+  // ATT_TRUTH for it: ~15 % of the lockstep run's CPU for a 1 Hz progress display (issue 9). Not
+  // listening to ATT_TRUTH also means no forged far-future truth can end the run early.
   node.subscribe<log_progress_t>("LOG_PROGRESS", [&](const log_progress_t& msg, const RxInfo&) {
-    // Nothing can be logged before it is published: progress beyond the truth heard is forged or
-    // corrupt (it would skip the wait for the logger at the end). The logger repeats it.
+    // Nothing can be logged before it is published: progress beyond the dynamics' simulation
+    // time is forged or corrupt (it would skip the wait for the logger at the end). The logger
+    // repeats it, so what is dropped while the 1 Hz heartbeat time lags comes again.
     if (msg.complete_sim_utime > simUtime()) return;
     log_complete_utime = std::max(log_complete_utime, msg.complete_sim_utime);
   });
