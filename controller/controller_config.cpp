@@ -72,6 +72,8 @@ ControllerConfig controllerConfigFromScenario(const Scenario& s) {
   ControllerConfig c;
   c.control = schedule(s, "controller.rate_hz");
   c.gyro = schedule(s, "sensors.gyro.rate_hz");
+  c.gyro_max_rate_rad_s = s.getDouble("sensors.gyro.max_rate");
+  if (!(c.gyro_max_rate_rad_s > 0.0)) fail(s, "sensors.gyro.max_rate", "must be > 0");
   c.star_tracker = schedule(s, "sensors.star_tracker.rate_hz");
   c.truth = schedule(s, "run.truth_rate_hz");
   if (c.control.period() % c.truth.period() != 0)
@@ -411,12 +413,48 @@ ControlStepOutput ControllerCore::step(SimMicros t_c) {
 
 // ---- messages <-> structs --------------------------------------------------------------------
 
-std::string gyroIncrementFromMessage(const gyro_t& msg, GyroIncrement& out) {
+// Plausibility bounds of the adapters below (header comment):
+//  - kGyroRangeMargin: the gyro model clips each sensed axis at sensors.gyro.max_rate
+//    (sensors/gyro_model.cpp) and its quantisation carries less than one quantum, far below the
+//    range over a period; twice the range is therefore no gyro output, whatever the noise.
+//  - kMinStarTrackerSigmaRad = 1e-9 rad (0.2 mas): 1000x finer than the best star trackers
+//    (~0.2"); below it R vanishes next to the filter's covariance and S = P + R can be singular.
+//  - kMaxStarTrackerSigmaRad = 0.1 rad (5.7 deg): a tracker claiming a worse 1-sigma has no
+//    attitude solution to give (the default cross/roll sigmas are 5" and 40").
+// [-] a valid gyro interval may be short of one period by the rounding of microsToSeconds only.
+constexpr double kIntervalRelativeTolerance = 1e-9;
+
+std::string gyroIncrementFromMessage(const gyro_t& msg, const ControllerConfig& config,
+                                     GyroIncrement& out) {
   std::string why = firstInvalidField(msg);
   if (!why.empty()) return why;
   if (msg.header.sim_utime < 0) return "header.sim_utime negative";
   if (msg.valid && !(msg.interval_s > 0.0)) return "interval_s must be > 0 for a valid sample";
   if (msg.interval_s < 0.0) return "interval_s negative";
+  const double period_s = config.gyro.periodSeconds();
+  if (msg.valid && msg.interval_s < period_s * (1.0 - kIntervalRelativeTolerance)) {
+    return "interval_s: " + std::to_string(msg.interval_s) + " s shorter than the gyro period " +
+           std::to_string(period_s) + " s (sensors.gyro.rate_hz)";
+  }
+  // An interval ends at header.sim_utime and starts at a gyro instant >= 0.
+  const double latest_start_s = microsToSeconds(msg.header.sim_utime) + period_s;
+  if (msg.interval_s > latest_start_s * (1.0 + kIntervalRelativeTolerance)) {
+    return "interval_s: " + std::to_string(msg.interval_s) + " s starts before t = 0 (header.sim_utime " +
+           std::to_string(msg.header.sim_utime) + " us)";
+  }
+  const double max_rate = kGyroRangeMargin * config.gyro_max_rate_rad_s;
+  for (int i = 0; i < 3; ++i) {
+    if (std::fabs(msg.omega_b[i]) > max_rate) {
+      return "omega_b[" + std::to_string(i) + "]: |" + std::to_string(msg.omega_b[i]) +
+             "| rad/s beyond " + std::to_string(kGyroRangeMargin) +
+             " x sensors.gyro.max_rate " + std::to_string(config.gyro_max_rate_rad_s);
+    }
+    if (std::fabs(msg.delta_theta_b[i]) > max_rate * msg.interval_s) {
+      return "delta_theta_b[" + std::to_string(i) + "]: |" + std::to_string(msg.delta_theta_b[i]) +
+             "| rad beyond " + std::to_string(kGyroRangeMargin) +
+             " x sensors.gyro.max_rate x interval_s " + std::to_string(msg.interval_s);
+    }
+  }
   out.sim_utime = msg.header.sim_utime;
   out.dt_s = msg.interval_s;
   out.delta_theta_b = Vec3(msg.delta_theta_b[0], msg.delta_theta_b[1], msg.delta_theta_b[2]);
@@ -434,6 +472,15 @@ std::string starTrackerFromMessage(const star_tracker_t& msg, StarTrackerMeasure
     if (!unitQuaternion(msg.q_ib)) return "q_ib not a unit quaternion";
     if (!(msg.sigma_cross_rad > 0.0) || !(msg.sigma_roll_rad > 0.0))
       return "sigma_cross_rad and sigma_roll_rad must be > 0";
+    const double sigmas[2] = {msg.sigma_cross_rad, msg.sigma_roll_rad};
+    const char* names[2] = {"sigma_cross_rad", "sigma_roll_rad"};
+    for (int k = 0; k < 2; ++k) {
+      if (sigmas[k] < kMinStarTrackerSigmaRad || sigmas[k] > kMaxStarTrackerSigmaRad) {
+        return std::string(names[k]) + ": " + std::to_string(sigmas[k]) + " rad outside [" +
+               std::to_string(kMinStarTrackerSigmaRad) + ", " +
+               std::to_string(kMaxStarTrackerSigmaRad) + "] (no star tracker)";
+      }
+    }
   }
   out.exposure_sim_utime = msg.exposure_sim_utime;
   out.q_ib = msg.valid ? Quaternion::fromArray(msg.q_ib).normalized() : Quaternion::identity();
@@ -444,7 +491,8 @@ std::string starTrackerFromMessage(const star_tracker_t& msg, StarTrackerMeasure
 }
 
 std::string truthFromMessage(const attitude_truth_t& msg, Quaternion& q_ib, Vec3& omega_b) {
-  std::string why = firstInvalidField(msg);
+  // The contract includes the plausible body rate and running angle (core/message_checks.cpp).
+  std::string why = firstContractViolation(msg);
   if (!why.empty()) return why;
   if (!unitQuaternion(msg.q_ib)) return "q_ib not a unit quaternion";
   q_ib = Quaternion::fromArray(msg.q_ib).normalized();
@@ -452,8 +500,8 @@ std::string truthFromMessage(const attitude_truth_t& msg, Quaternion& q_ib, Vec3
   return "";
 }
 
-std::string guidanceCommandFromMessage(const sim_command_t& msg, SimMicros now_sim_utime,
-                                       GuidanceCommand& out) {
+std::string guidanceCommandFromMessage(const sim_command_t& msg, const ControllerConfig& config,
+                                       SimMicros now_sim_utime, GuidanceCommand& out) {
   std::string why = firstInvalidField(msg);
   if (!why.empty()) return why;
   GuidanceCommand c;
@@ -470,6 +518,14 @@ std::string guidanceCommandFromMessage(const sim_command_t& msg, SimMicros now_s
   c.rate_rad_s = msg.rate_rad_s;
   why = c.problem();
   if (!why.empty()) return why;
+  // The controller limits every commanded body rate to controller.limits.max_rate; a spin it
+  // cannot follow is not a command (and an unbounded one overflowed the reference).
+  if (c.verb == "track" && c.reference == "spin" &&
+      std::fabs(c.rate_rad_s) > config.guidance.max_slew_rate) {
+    return "rate_rad_s: |" + std::to_string(c.rate_rad_s) +
+           "| rad/s beyond controller.limits.max_rate " +
+           std::to_string(config.guidance.max_slew_rate);
+  }
   out = c;
   return "";
 }

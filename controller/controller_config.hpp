@@ -58,6 +58,7 @@ struct ControllerConfig {
   RateSchedule gyro;                      // sensors.gyro.rate_hz
   RateSchedule star_tracker;              // sensors.star_tracker.rate_hz
   RateSchedule truth;                     // run.truth_rate_hz
+  double gyro_max_rate_rad_s = 0.5;       // [rad/s] sensors.gyro.max_rate (range per axis)
   SimMicros star_tracker_latency_us = 0;  // [µs] sensors.star_tracker.latency
   EstimatorKind estimator = EstimatorKind::kMekf;
   MekfParams mekf;
@@ -196,12 +197,27 @@ class ControllerCore {
 
 // ---- messages <-> model structs ------------------------------------------------------------
 // Each from*Message returns "" and fills `out` when the message may be used, else the reason
-// (the caller counts it with node.countRejected(channel, why) and does not apply it).
-std::string gyroIncrementFromMessage(const gyro_t& msg, GyroIncrement& out);
+// naming the field (the caller counts it with node.countRejected(channel, why) and does not
+// apply it). Beyond finiteness, every accepted value is physically plausible for the scenario,
+// so that no accepted message can make the estimate or the command non-finite (a hostile or
+// corrupt datagram of ~1e185 rad/s did, fuzz/corpus/fuzz_handlers):
+//  - GYRO: |omega_b[i]| <= kGyroRangeMargin x sensors.gyro.max_rate (the sensor clips each axis
+//    at its range), |delta_theta_b[i]| <= the same rate x interval_s; a valid sample's interval
+//    is at least one gyro period, and no interval starts before t = 0 (interval_s <=
+//    header.sim_utime + one period: the t = 0 sample with rejected truth carries one period);
+//  - STAR_TRACKER: a valid sample's sigmas within [kMinStarTrackerSigmaRad,
+//    kMaxStarTrackerSigmaRad];
+//  - ATT_TRUTH: firstContractViolation (body rate and running angle bounded there);
+//  - SIM_COMMAND: a track-spin rate within controller.limits.max_rate.
+constexpr double kGyroRangeMargin = 2.0;            // [-] see controller_config.cpp
+constexpr double kMinStarTrackerSigmaRad = 1e-9;    // [rad] see controller_config.cpp
+constexpr double kMaxStarTrackerSigmaRad = 0.1;     // [rad] see controller_config.cpp
+std::string gyroIncrementFromMessage(const gyro_t& msg, const ControllerConfig& config,
+                                     GyroIncrement& out);
 std::string starTrackerFromMessage(const star_tracker_t& msg, StarTrackerMeasurement& out);
 std::string truthFromMessage(const attitude_truth_t& msg, Quaternion& q_ib, Vec3& omega_b);
-std::string guidanceCommandFromMessage(const sim_command_t& msg, SimMicros now_sim_utime,
-                                       GuidanceCommand& out);
+std::string guidanceCommandFromMessage(const sim_command_t& msg, const ControllerConfig& config,
+                                       SimMicros now_sim_utime, GuidanceCommand& out);
 
 actuator_command_t actuatorCommandToMessage(const ControlStepOutput& out);
 attitude_estimate_t estimateToMessage(const ControlStepOutput& out);

@@ -140,7 +140,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
       "GYRO",
       [&](const gyro_t& msg, const RxInfo& info) {
         GyroIncrement sample;
-        const std::string why = gyroIncrementFromMessage(msg, sample);
+        const std::string why = gyroIncrementFromMessage(msg, config, sample);
         if (!why.empty()) node.countRejected(info.channel, why);
         if (lockstep) {
           queue.addGyro(msg.header.sim_utime, sample, why.empty());
@@ -193,7 +193,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
         }
         GuidanceCommand command;
         const std::string why =
-            guidanceCommandFromMessage(msg, std::max<SimMicros>(next_control, 0), command);
+            guidanceCommandFromMessage(msg, config, std::max<SimMicros>(next_control, 0), command);
         if (!why.empty()) {
           node.countRejected(info.channel, why);
           spdlog::warn("SIM_COMMAND rejected: {}", why);

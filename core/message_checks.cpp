@@ -158,9 +158,32 @@ std::string contractProblem(const header_t& m) {
   return headerProblem(m, "");
 }
 
+// [rad/s] no spacecraft body rate exceeds this per axis (~160 rev/s, far beyond any structure;
+// the fastest truth in the project's scenarios and tests is 42 rad/s). A truth beyond it is
+// corrupt: the fuzzers found ~1e185 rad/s poisoning the sensors' and controllers' state.
+constexpr double kMaxPlausibleBodyRateRadS = 1000.0;
+
 std::string contractProblem(const attitude_truth_t& m) {
-  return firstOf({headerProblem(m.header), unitQuaternionProblem("q_ib", m.q_ib, true),
-                  nonNegativeProblem("kinetic_energy", m.kinetic_energy)});
+  std::string problem =
+      firstOf({headerProblem(m.header), unitQuaternionProblem("q_ib", m.q_ib, true),
+               nonNegativeProblem("kinetic_energy", m.kinetic_energy)});
+  if (!problem.empty()) return problem;
+  // theta_b is the running integral of omega_b from 0 at t = 0 (DESIGN.md), so the same rate
+  // bound holds for it over the elapsed time (at least 1 s, for the rounding at t ~ 0).
+  const double max_angle =
+      kMaxPlausibleBodyRateRadS * std::max(1.0, static_cast<double>(m.header.sim_utime) * 1e-6);
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(m.omega_b[i]) > kMaxPlausibleBodyRateRadS) {
+      return "omega_b[" + std::to_string(i) + "]: |" + formatDouble(m.omega_b[i]) +
+             "| rad/s beyond the plausible " + formatDouble(kMaxPlausibleBodyRateRadS);
+    }
+    if (std::abs(m.theta_b[i]) > max_angle) {
+      return "theta_b[" + std::to_string(i) + "]: |" + formatDouble(m.theta_b[i]) +
+             "| rad beyond " + formatDouble(kMaxPlausibleBodyRateRadS) +
+             " rad/s x the elapsed sim time";
+    }
+  }
+  return {};
 }
 
 std::string contractProblem(const gyro_t& m) {

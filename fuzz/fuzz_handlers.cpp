@@ -114,7 +114,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       case 2: {
         gyro_t msg;
         GyroIncrement sample;
-        if (decode(body, length, msg) && gyroIncrementFromMessage(msg, sample).empty()) {
+        if (decode(body, length, msg) &&
+            gyroIncrementFromMessage(msg, w.controller_config, sample).empty()) {
           core.onGyro(sample);
         }
         break;
@@ -131,7 +132,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         sim_command_t msg;
         GuidanceCommand command;
         if (decode(body, length, msg) &&
-            guidanceCommandFromMessage(msg, next_control, command).empty()) {
+            guidanceCommandFromMessage(msg, w.controller_config, next_control, command).empty()) {
           core.command(command);
         }
         break;

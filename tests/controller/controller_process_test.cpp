@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "controller/controller_config.hpp"
+#include "core/random.hpp"
 #include "core/scenario.hpp"
 
 namespace attsim {
@@ -81,17 +82,18 @@ TEST(ControllerConfig, BadValuesNameTheKey) {
 }
 
 TEST(ControllerMessages, NonFiniteOrMalformedInputsAreRejectedWithAReason) {
+  const ControllerConfig c = controllerConfigFromScenario(Scenario::load(""));
   gyro_t g{};
   g.header.sim_utime = 10 * kMs;
   g.interval_s = 0.01;
   g.valid = true;
   GyroIncrement increment;
-  EXPECT_EQ(gyroIncrementFromMessage(g, increment), "");
+  EXPECT_EQ(gyroIncrementFromMessage(g, c, increment), "");
   g.omega_b[1] = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_NE(gyroIncrementFromMessage(g, increment), "");
+  EXPECT_NE(gyroIncrementFromMessage(g, c, increment), "");
   g.omega_b[1] = 0.0;
   g.interval_s = 0.0;
-  EXPECT_NE(gyroIncrementFromMessage(g, increment), "");  // valid sample with no interval
+  EXPECT_NE(gyroIncrementFromMessage(g, c, increment), "");  // valid sample with no interval
 
   star_tracker_t st{};
   st.header.sim_utime = 200 * kMs;
@@ -112,11 +114,199 @@ TEST(ControllerMessages, NonFiniteOrMalformedInputsAreRejectedWithAReason) {
   sim_command_t cmd{};
   cmd.verb = "wiggle";
   GuidanceCommand gc;
-  EXPECT_NE(guidanceCommandFromMessage(cmd, 0, gc), "");
+  EXPECT_NE(guidanceCommandFromMessage(cmd, c, 0, gc), "");
   cmd.verb = "slew";  // without a target
-  EXPECT_NE(guidanceCommandFromMessage(cmd, 0, gc), "");
+  EXPECT_NE(guidanceCommandFromMessage(cmd, c, 0, gc), "");
   cmd.q_ib[3] = 1.0;
-  EXPECT_EQ(guidanceCommandFromMessage(cmd, 0, gc), "");
+  EXPECT_EQ(guidanceCommandFromMessage(cmd, c, 0, gc), "");
+}
+
+// Whether `why` is a rejection naming `field`.
+::testing::AssertionResult rejectedNaming(const std::string& why, const std::string& field) {
+  if (why.rfind(field, 0) == 0) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "expected a rejection naming " << field << ", got '"
+                                       << why << "'";
+}
+
+gyro_t goodGyro(const ControllerConfig& c) {
+  gyro_t g{};
+  g.header.sim_utime = 100 * c.gyro.period();
+  g.interval_s = c.gyro.periodSeconds();
+  g.omega_b[0] = 0.01;
+  g.delta_theta_b[0] = 0.01 * g.interval_s;
+  g.valid = true;
+  return g;
+}
+
+TEST(ControllerMessages, ImplausibleGyroValuesAreRejectedNamingTheField) {
+  const ControllerConfig c = controllerConfigFromScenario(Scenario::load(""));
+  const double range = c.gyro_max_rate_rad_s;  // sensors.gyro.max_rate, 0.5 rad/s by default
+  GyroIncrement out;
+  gyro_t g = goodGyro(c);
+  ASSERT_EQ(gyroIncrementFromMessage(g, c, out), "");
+  // At the margin still accepted (a saturated gyro reads exactly its range).
+  g.omega_b[1] = range;
+  g.delta_theta_b[1] = range * g.interval_s;
+  EXPECT_EQ(gyroIncrementFromMessage(g, c, out), "");
+  // The CI failure's input: ~2.7e185 rad/s passed the finiteness check.
+  g = goodGyro(c);
+  g.omega_b[2] = 2.7e185;
+  EXPECT_TRUE(rejectedNaming(gyroIncrementFromMessage(g, c, out), "omega_b[2]"));
+  g.omega_b[2] = -1.01 * kGyroRangeMargin * range;
+  EXPECT_TRUE(rejectedNaming(gyroIncrementFromMessage(g, c, out), "omega_b[2]"));
+  g = goodGyro(c);
+  g.delta_theta_b[0] = 1.01 * kGyroRangeMargin * range * g.interval_s;
+  EXPECT_TRUE(rejectedNaming(gyroIncrementFromMessage(g, c, out), "delta_theta_b[0]"));
+  // A valid interval shorter than one gyro period, or one starting before t = 0.
+  g = goodGyro(c);
+  g.interval_s = 0.5 * c.gyro.periodSeconds();
+  g.delta_theta_b[0] = 0.0;
+  EXPECT_TRUE(rejectedNaming(gyroIncrementFromMessage(g, c, out), "interval_s"));
+  g = goodGyro(c);
+  g.interval_s = microsToSeconds(g.header.sim_utime) + 2.0 * c.gyro.periodSeconds();
+  EXPECT_TRUE(rejectedNaming(gyroIncrementFromMessage(g, c, out), "interval_s"));
+  g.valid = false;  // also for an invalid sample (the MEKF bridges its interval)
+  EXPECT_TRUE(rejectedNaming(gyroIncrementFromMessage(g, c, out), "interval_s"));
+  // What the gyro publishes after a truth gap: a valid interval of several periods.
+  g = goodGyro(c);
+  g.interval_s = 7.0 * c.gyro.periodSeconds();
+  g.delta_theta_b[0] = 0.01 * g.interval_s;
+  EXPECT_EQ(gyroIncrementFromMessage(g, c, out), "");
+  // The t = 0 sample whose truth was rejected: invalid, one nominal period.
+  g = goodGyro(c);
+  g.header.sim_utime = 0;
+  g.valid = false;
+  g.omega_b[0] = g.delta_theta_b[0] = 0.0;
+  EXPECT_EQ(gyroIncrementFromMessage(g, c, out), "");
+  // The bound follows the scenario's range.
+  const ControllerConfig wide =
+      controllerConfigFromScenario(Scenario::load("", {"sensors.gyro.max_rate=4.36"}));
+  g = goodGyro(wide);
+  g.omega_b[0] = 4.0;
+  g.delta_theta_b[0] = 4.0 * g.interval_s;
+  EXPECT_EQ(gyroIncrementFromMessage(g, wide, out), "");
+  EXPECT_TRUE(rejectedNaming(gyroIncrementFromMessage(g, c, out), "omega_b[0]"));
+}
+
+TEST(ControllerMessages, ImplausibleStarTrackerSigmasAreRejectedNamingTheField) {
+  star_tracker_t st{};
+  st.header.sim_utime = 200 * kMs;
+  st.exposure_sim_utime = 200 * kMs;
+  st.q_ib[3] = 1.0;
+  st.q_bs[3] = 1.0;
+  st.sigma_cross_rad = 2.4e-5;
+  st.sigma_roll_rad = 1.9e-4;
+  st.valid = true;
+  StarTrackerMeasurement m;
+  ASSERT_EQ(starTrackerFromMessage(st, m), "");
+  st.sigma_cross_rad = 1e-300;  // R = 0: S = P + R singular once P converges
+  EXPECT_TRUE(rejectedNaming(starTrackerFromMessage(st, m), "sigma_cross_rad"));
+  st.sigma_cross_rad = 2.4e-5;
+  st.sigma_roll_rad = 1e200;  // R = inf
+  EXPECT_TRUE(rejectedNaming(starTrackerFromMessage(st, m), "sigma_roll_rad"));
+  st.sigma_roll_rad = 2.0 * kMaxStarTrackerSigmaRad;
+  EXPECT_TRUE(rejectedNaming(starTrackerFromMessage(st, m), "sigma_roll_rad"));
+  st.valid = false;  // an invalid sample's sigmas are not used
+  st.status = star_tracker_t::STATUS_TRUTH_INVALID;
+  EXPECT_EQ(starTrackerFromMessage(st, m), "");
+}
+
+TEST(ControllerMessages, ImplausibleTruthAndSpinCommandsAreRejectedNamingTheField) {
+  const ControllerConfig c = controllerConfigFromScenario(Scenario::load(""));
+  attitude_truth_t t{};
+  t.header.sim_utime = 2'000'000;  // 2 s
+  t.q_ib[3] = 1.0;
+  t.omega_b[0] = 0.3;
+  t.theta_b[0] = 0.6;
+  Quaternion q;
+  Vec3 w;
+  ASSERT_EQ(truthFromMessage(t, q, w), "");
+  t.omega_b[1] = 1e185;
+  EXPECT_TRUE(rejectedNaming(truthFromMessage(t, q, w), "omega_b[1]"));
+  t.omega_b[1] = 0.0;
+  t.theta_b[2] = 1e9;  // a running angle no bounded rate reaches in 2 s
+  EXPECT_TRUE(rejectedNaming(truthFromMessage(t, q, w), "theta_b[2]"));
+
+  sim_command_t cmd{};
+  cmd.verb = "track";
+  cmd.reference = "spin";
+  cmd.axis_i[2] = 1.0;
+  cmd.rate_rad_s = 0.5 * c.guidance.max_slew_rate;
+  GuidanceCommand gc;
+  EXPECT_EQ(guidanceCommandFromMessage(cmd, c, 0, gc), "");
+  cmd.rate_rad_s = -1e300;
+  EXPECT_TRUE(rejectedNaming(guidanceCommandFromMessage(cmd, c, 0, gc), "rate_rad_s"));
+  cmd.rate_rad_s = 1.5 * c.guidance.max_slew_rate;
+  EXPECT_TRUE(rejectedNaming(guidanceCommandFromMessage(cmd, c, 0, gc), "rate_rad_s"));
+}
+
+// Property: whatever accepted inputs arrive (here: every message drawn at or inside the edges of
+// the plausibility bounds, seeded), the controller's estimate, reference and torque stay finite.
+TEST(ControllerCore, AcceptedInputsAtTheBoundsKeepEveryOutputFinite) {
+  const ControllerConfig c = controllerConfigFromScenario(Scenario::load(""));
+  Random rng(20261214, "controller-bounds-property");
+  constexpr int kRuns = 20;
+  constexpr int kControlSteps = 200;  // 10 s of sim time each
+  int accepted_gyro = 0, accepted_star = 0;
+  for (int run = 0; run < kRuns; ++run) {
+    ControllerCore core(c);
+    const double range = kGyroRangeMargin * c.gyro_max_rate_rad_s;
+    // An extreme value inside a bound: the bound itself (either sign) or uniform within it.
+    auto edge = [&rng](double bound) {
+      const double u = rng.uniform();
+      if (u < 0.4) return u < 0.2 ? bound : -bound;
+      return rng.uniform(-bound, bound);
+    };
+    for (int k = 0; k < kControlSteps; ++k) {
+      const SimMicros t_c = k * c.control.period();
+      for (SimMicros t = t_c - c.control.period() + c.gyro.period(); t <= t_c;
+           t += c.gyro.period()) {
+        if (t <= 0) continue;
+        gyro_t g{};
+        g.header.sim_utime = t;
+        g.valid = rng.uniform() < 0.9;
+        g.interval_s = c.gyro.periodSeconds();
+        for (int i = 0; i < 3; ++i) {
+          g.omega_b[i] = edge(range);
+          g.delta_theta_b[i] = edge(range * g.interval_s);
+        }
+        GyroIncrement sample;
+        if (gyroIncrementFromMessage(g, c, sample).empty()) {
+          core.onGyro(sample);
+          ++accepted_gyro;
+        }
+      }
+      if (c.star_tracker.isInstant(t_c)) {
+        star_tracker_t st{};
+        st.header.sim_utime = t_c;
+        st.exposure_sim_utime = t_c;
+        const Vec4 q = Vec4(rng.normal(), rng.normal(), rng.normal(), rng.normal()).normalized();
+        for (int i = 0; i < 4; ++i) st.q_ib[i] = q[i];
+        st.q_bs[3] = 1.0;
+        const double log_min = std::log(kMinStarTrackerSigmaRad);
+        const double log_max = std::log(kMaxStarTrackerSigmaRad);
+        st.sigma_cross_rad = std::exp(rng.uniform(log_min, log_max));
+        st.sigma_roll_rad = std::exp(rng.uniform(log_min, log_max));
+        st.valid = true;
+        StarTrackerMeasurement m;
+        if (starTrackerFromMessage(st, m).empty()) {
+          (void)core.onStarTracker(m);
+          ++accepted_star;
+        }
+      }
+      const ControlStepOutput out = core.step(t_c);
+      ASSERT_TRUE(out.torque_b.allFinite()) << "run " << run << " t_c " << t_c;
+      ASSERT_TRUE(out.wheel_torque.allFinite()) << "run " << run << " t_c " << t_c;
+      ASSERT_TRUE(out.estimate.omega_b.allFinite() && out.estimate.q_ib.vec().allFinite() &&
+                  std::isfinite(out.estimate.q_ib.w()) && out.estimate.covariance.allFinite())
+          << "run " << run << " t_c " << t_c;
+      ASSERT_TRUE(out.reference.q_ib.vec().allFinite() && out.reference.omega_b.allFinite())
+          << "run " << run << " t_c " << t_c;
+    }
+  }
+  // The property was exercised: most drawn inputs are inside the bounds and were applied.
+  EXPECT_GT(accepted_gyro, kRuns * kControlSteps * 4);
+  EXPECT_EQ(accepted_star, kRuns * kControlSteps / 4);
 }
 
 TEST(LockstepInputQueue, ActsOnlyWhenEveryGyroAndStarTrackerSampleDueHasArrived) {

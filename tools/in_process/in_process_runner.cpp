@@ -62,7 +62,7 @@ InProcessResult runInProcess(const Scenario& scenario, const InProcessOptions& o
     }
     for (const gyro_t& m : gyro_msgs) {
       GyroIncrement g;
-      if (gyroIncrementFromMessage(m, g).empty())
+      if (gyroIncrementFromMessage(m, ctrl, g).empty())
         controller.onGyro(g);
       else
         ++result.messages_rejected;
