@@ -1,29 +1,38 @@
-// Closed loop through the REAL processes: attsim-dynamics, attsim-gyro, attsim-star-tracker and
-// attsim-controller started by this test in lockstep, inside the private network namespace that
-// scripts/netns-run made (the program refuses to run anywhere else). Checks the pointing error
-// against the star tracker's σ, that every control instant produced a command, that the run is
-// the in-process runner's run (same scenario, same physics), and clean shutdown.
+// Closed loop through the REAL processes: attsim-dynamics, attsim-gyro, attsim-star-tracker,
+// attsim-controller and attsim-logger started by this test in lockstep, inside the private network
+// namespace that scripts/netns-run made (the program refuses to run anywhere else). Checks the
+// pointing error against the star tracker's σ, that every control instant produced exactly one
+// command, that the run is the in-process runner's run (same scenario, same physics), and clean
+// shutdown. What is checked is read from the logger's event log: with the logger on, the dynamics
+// never runs more than its window ahead of what the log holds (flow control), so the log is
+// complete however loaded the machine is. (A passive listener in this test lost 4 % of the
+// commands on a loaded CI machine: the dynamics ran ahead of it and the histories moved on.)
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "attsim/actuator_command_t.hpp"
 #include "attsim/attitude_reference_t.hpp"
 #include "attsim/attitude_truth_t.hpp"
+#include "attsim/heartbeat_t.hpp"
 #include "core/lcm_node.hpp"
+#include "core/message_checks.hpp"
 #include "core/network_namespace.hpp"
 #include "core/quaternion.hpp"
 #include "core/scenario.hpp"
 #include "core/sim_time.hpp"
+#include "logger/log_file.hpp"
 #include "tools/in_process/in_process_runner.hpp"
 
 namespace attsim {
@@ -31,6 +40,7 @@ namespace {
 
 constexpr double kArcsec = M_PI / 180.0 / 3600.0;
 constexpr double kRunTimeoutS = 240.0;  // [s] wall time the whole lockstep run may take
+constexpr double kStartTimeoutS = 60.0;  // [s] wall time for every process to be up (heartbeat)
 // [rad] processes vs in-process runner: the same doubles through the same code, so any
 // difference is a protocol or ordering bug; 1e-9 rad (0.2 mas) leaves room for nothing else.
 constexpr double kSamePhysicsRad = 1e-9;
@@ -77,8 +87,8 @@ class Process {
   int status_ = -1;
 };
 
-// A 90 s hold under gravity gradient and a constant disturbance, logger off (no flow control);
-// orbit phase 270° keeps the Earth out of the tracker's view (closed_loop_in_process_test.cpp).
+// A 90 s hold under gravity gradient and a constant disturbance; orbit phase 270° keeps the
+// Earth out of the tracker's view (closed_loop_in_process_test.cpp). The logger is on (default).
 const char* kScenarioYaml = R"(
 run: {duration: 90.0, clock: lockstep, seed: 7}
 spacecraft: {initial: {q_ib: [0, 0, 0, 1], omega_b: [0.001, -0.002, 0.001]}}
@@ -87,8 +97,6 @@ disturbances: {gravity_gradient: true, constant_torque_b: [2e-5, -1e-5, 1.5e-5]}
 controller:
   gains: {integral: 0.1}
   schedule: [{at: 0, verb: hold, q_ib: [0, 0, 0, 1]}]
-processes:
-  logger: {command: [attsim-logger], enabled: false}
 )";
 
 TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTrackerSigma) {
@@ -102,25 +110,19 @@ TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTracke
   const SimMicros control_period =
       RateSchedule::fromHz(scenario.getDouble("controller.rate_hz"), "c").period();
 
-  // Listener first, so nothing is missed (it only watches: Latest delivery, no resend requests).
+  const std::string log_path = "/tmp/closed_loop_processes_" + std::to_string(getpid()) + ".lcm";
+  for (const std::string& part : logger::logPartPaths(log_path)) std::remove(part.c_str());
+
+  // Watches HEARTBEAT only: every process is up (subscribed and spinning) before the dynamics
+  // publishes its first truth, whatever the load.
   NodeOptions options;
   NodeConfig config = nodeConfigFrom(options, "closed-loop-test");
   config.heartbeat_period_s = 0.0;
   config.serve_resend_requests = false;
   LcmNode node(config);
-  std::map<SimMicros, Quaternion> truth_q;
-  std::map<SimMicros, Quaternion> reference_q;
-  std::map<SimMicros, int> commands;
-  node.subscribe<attitude_truth_t>("ATT_TRUTH", [&](const attitude_truth_t& m, const RxInfo&) {
-    truth_q[m.header.sim_utime] = Quaternion::fromArray(m.q_ib);
-  });
-  node.subscribe<attitude_reference_t>(
-      "ATT_REFERENCE", [&](const attitude_reference_t& m, const RxInfo&) {
-        reference_q[m.header.sim_utime] = Quaternion::fromArray(m.q_ib);
-      });
-  node.subscribe<actuator_command_t>(
-      "ACTUATOR_CMD",
-      [&](const actuator_command_t& m, const RxInfo&) { ++commands[m.valid_from_sim_utime]; });
+  std::set<std::string> alive;
+  node.subscribe<heartbeat_t>(
+      "HEARTBEAT", [&](const heartbeat_t& m, const RxInfo&) { alive.insert(m.process); });
 
   const std::vector<std::string> common = {"--scenario", path,          "--clock",
                                            "lockstep",   "--log-level", "warn"};
@@ -130,40 +132,76 @@ TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTracke
     return a;
   };
   const auto wall_start = std::chrono::steady_clock::now();
+  auto wall = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  };
+  std::vector<std::string> logger_argv = argv(ATTSIM_LOGGER_EXE);
+  logger_argv.insert(logger_argv.end(), {"--output", log_path});
+  Process logger(logger_argv);
   Process gyro(argv(ATTSIM_GYRO_EXE));
   Process star(argv(ATTSIM_STAR_TRACKER_EXE));
   Process controller(argv(ATTSIM_CONTROLLER_EXE));
-  // Workaround: let the consumers subscribe before the first ATT_TRUTH. A sensor that has seen
-  // nothing yet has no stream to re-request from, and a run where the t = 0 truth was published
-  // before the sensors subscribed stalled at t = 0 (seen once in a few runs; reported).
-  for (int i = 0; i < 50; ++i) node.spinOnce(0.01);
+  const std::set<std::string> consumers = {"attsim-logger", "attsim-gyro", "attsim-star-tracker",
+                                           "attsim-controller"};
+  while (!std::includes(alive.begin(), alive.end(), consumers.begin(), consumers.end())) {
+    node.spinOnce(0.01);
+    ASSERT_LT(wall(), kStartTimeoutS) << "not every process sent a heartbeat";
+    ASSERT_LT(logger.poll(), 0) << "attsim-logger died";
+  }
   Process dynamics(argv(ATTSIM_DYNAMICS_EXE));
 
+  // The lockstep dynamics exits once LOG_PROGRESS says the log holds its last truth instant.
   int dynamics_status = -1;
   while (dynamics_status < 0) {
     node.spinOnce(0.01);
     dynamics_status = dynamics.poll();
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-    ASSERT_LT(wall, kRunTimeoutS) << "lockstep run did not finish";
+    ASSERT_LT(wall(), kRunTimeoutS) << "lockstep run did not finish";
     ASSERT_LT(gyro.poll(), 0) << "attsim-gyro died";
     ASSERT_LT(star.poll(), 0) << "attsim-star-tracker died";
     ASSERT_LT(controller.poll(), 0) << "attsim-controller died";
+    ASSERT_LT(logger.poll(), 0) << "attsim-logger died";
   }
-  for (int i = 0; i < 20; ++i) node.spinOnce(0.01);  // the last datagrams in flight
-  const double wall_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  const double wall_s = wall();
   EXPECT_EQ(dynamics_status, 0);
   EXPECT_EQ(controller.terminate(), 0);
   EXPECT_EQ(gyro.terminate(), 0);
   EXPECT_EQ(star.terminate(), 0);
+  EXPECT_EQ(logger.terminate(), 0);  // SIGTERM: the log is closed cleanly
   std::remove(path.c_str());
 
-  // Lockstep: the dynamics integrated past every control instant < duration only after its
-  // command arrived, so the controller published one for each (the listener may drop a few
-  // datagrams on loopback: allow 1 %).
-  const std::int64_t instants = duration / control_period;
-  EXPECT_GE(static_cast<double>(commands.size()), 0.99 * static_cast<double>(instants));
+  std::map<SimMicros, Quaternion> truth_q;
+  std::map<SimMicros, Quaternion> reference_q;
+  std::map<SimMicros, int> commands;
+  {
+    logger::LogFileReader reader(log_path);
+    logger::LoggedEvent event;
+    while (reader.next(&event)) {
+      const int size = static_cast<int>(event.data.size());
+      if (event.channel == "ATT_TRUTH") {
+        attitude_truth_t m;
+        ASSERT_TRUE(decodeChecked(event.data.data(), size, m).ok());
+        truth_q[m.header.sim_utime] = Quaternion::fromArray(m.q_ib);
+      } else if (event.channel == "ATT_REFERENCE") {
+        attitude_reference_t m;
+        ASSERT_TRUE(decodeChecked(event.data.data(), size, m).ok());
+        reference_q[m.header.sim_utime] = Quaternion::fromArray(m.q_ib);
+      } else if (event.channel == "ACTUATOR_CMD") {
+        actuator_command_t m;
+        ASSERT_TRUE(decodeChecked(event.data.data(), size, m).ok());
+        ++commands[m.valid_from_sim_utime];
+      }
+    }
+  }
+  for (const std::string& part : logger::logPartPaths(log_path)) std::remove(part.c_str());
+
+  // Lockstep: the controller acts at every control instant k·T, 0 <= k·T <= duration (the last
+  // one at the final truth instant too), exactly once, and the log holds every command.
+  const std::int64_t instants = duration / control_period + 1;
+  EXPECT_EQ(static_cast<std::int64_t>(commands.size()), instants);
+  for (const auto& [t, count] : commands) {
+    EXPECT_EQ(t % control_period, 0) << "command valid from " << t << " us: not a control instant";
+    EXPECT_EQ(count, 1) << "command for " << t << " us logged " << count << " times";
+  }
 
   // Pointing error over the second half, from truth and reference at the same control instant.
   const double sigma_cross =

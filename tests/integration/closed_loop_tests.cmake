@@ -8,15 +8,17 @@ gtest_discover_tests(closed_loop_in_process_tests DISCOVERY_TIMEOUT 30
 gtest_discover_tests(closed_loop_in_process_tests DISCOVERY_TIMEOUT 30
   TEST_FILTER "ClosedLoopInProcessLong.*" PROPERTIES TIMEOUT 900 LABELS long)
 
-# The real processes, lockstep, in a private network namespace.
+# The real processes (logger on), lockstep, in a private network namespace.
 add_executable(closed_loop_processes_tests ${CMAKE_CURRENT_LIST_DIR}/closed_loop_processes_test.cpp)
 target_link_libraries(closed_loop_processes_tests
-  PRIVATE attsim_in_process attsim_node GTest::gtest attsim_warnings)
+  PRIVATE attsim_in_process attsim_node attsim_log GTest::gtest attsim_warnings)
 target_compile_definitions(closed_loop_processes_tests PRIVATE
   ATTSIM_DYNAMICS_EXE="$<TARGET_FILE:attsim-dynamics>"
   ATTSIM_GYRO_EXE="$<TARGET_FILE:attsim-gyro>"
   ATTSIM_STAR_TRACKER_EXE="$<TARGET_FILE:attsim-star-tracker>"
-  ATTSIM_CONTROLLER_EXE="$<TARGET_FILE:attsim-controller>")
-add_dependencies(closed_loop_processes_tests attsim-dynamics attsim-gyro attsim-star-tracker attsim-controller)
+  ATTSIM_CONTROLLER_EXE="$<TARGET_FILE:attsim-controller>"
+  ATTSIM_LOGGER_EXE="$<TARGET_FILE:attsim-logger>")
+add_dependencies(closed_loop_processes_tests
+  attsim-dynamics attsim-gyro attsim-star-tracker attsim-controller attsim-logger)
 attsim_add_netns_test(NAME ClosedLoopProcesses.LockstepHold
   COMMAND closed_loop_processes_tests TIMEOUT 300 LABELS "integration;closed_loop")
