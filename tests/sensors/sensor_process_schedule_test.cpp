@@ -169,6 +169,21 @@ TEST(TruthChecks, RejectNanUnnormalisedAndOffScheduleTruth) {
   EXPECT_FALSE(truthProblem(m, kTruth).empty());
 }
 
+// A finite but implausible truth (the fuzzers' ~1e185 rad/s) is rejected naming the field: no
+// body turns faster than 1000 rad/s, and theta_b, the running integral of omega_b from t = 0,
+// cannot exceed that rate times the elapsed time.
+TEST(TruthChecks, RejectImplausibleBodyRateAndRunningAngle) {
+  attitude_truth_t m = truthMessage(2'000'000);  // t = 2 s
+  m.omega_b[0] = 999.0;
+  m.theta_b[0] = 1999.0;
+  ASSERT_EQ(truthProblem(m, kTruth), "");
+  m.omega_b[2] = -2.7e185;
+  EXPECT_EQ(truthProblem(m, kTruth).rfind("omega_b[2]", 0), 0u) << truthProblem(m, kTruth);
+  m.omega_b[2] = 0.0;
+  m.theta_b[1] = 2001.0;
+  EXPECT_EQ(truthProblem(m, kTruth).rfind("theta_b[1]", 0), 0u) << truthProblem(m, kTruth);
+}
+
 TEST(SensorMessages, SamplesRoundTripThroughTheirMessages) {
   GyroSample g;
   g.omega_b = Vec3(1e-3, -2e-3, 3e-3);
