@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "core/message_checks.hpp"
@@ -424,6 +425,14 @@ ControlStepOutput ControllerCore::step(SimMicros t_c) {
 // [-] a valid gyro interval may be short of one period by the rounding of microsToSeconds only.
 constexpr double kIntervalRelativeTolerance = 1e-9;
 
+// A value for a rejection reason: 7 significant digits (std::to_string prints 2.7e185 as 186
+// digits and 1e-9 as 0.000000).
+static std::string shortNumber(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.7g", x);
+  return text;
+}
+
 std::string gyroIncrementFromMessage(const gyro_t& msg, const ControllerConfig& config,
                                      GyroIncrement& out) {
   std::string why = firstInvalidField(msg);
@@ -433,26 +442,27 @@ std::string gyroIncrementFromMessage(const gyro_t& msg, const ControllerConfig& 
   if (msg.interval_s < 0.0) return "interval_s negative";
   const double period_s = config.gyro.periodSeconds();
   if (msg.valid && msg.interval_s < period_s * (1.0 - kIntervalRelativeTolerance)) {
-    return "interval_s: " + std::to_string(msg.interval_s) + " s shorter than the gyro period " +
-           std::to_string(period_s) + " s (sensors.gyro.rate_hz)";
+    return "interval_s: " + shortNumber(msg.interval_s) + " s shorter than the gyro period " +
+           shortNumber(period_s) + " s (sensors.gyro.rate_hz)";
   }
   // An interval ends at header.sim_utime and starts at a gyro instant >= 0.
   const double latest_start_s = microsToSeconds(msg.header.sim_utime) + period_s;
   if (msg.interval_s > latest_start_s * (1.0 + kIntervalRelativeTolerance)) {
-    return "interval_s: " + std::to_string(msg.interval_s) + " s starts before t = 0 (header.sim_utime " +
-           std::to_string(msg.header.sim_utime) + " us)";
+    return "interval_s: " + shortNumber(msg.interval_s) +
+           " s starts before t = 0 (header.sim_utime " + std::to_string(msg.header.sim_utime) +
+           " us)";
   }
   const double max_rate = kGyroRangeMargin * config.gyro_max_rate_rad_s;
   for (int i = 0; i < 3; ++i) {
     if (std::fabs(msg.omega_b[i]) > max_rate) {
-      return "omega_b[" + std::to_string(i) + "]: |" + std::to_string(msg.omega_b[i]) +
-             "| rad/s beyond " + std::to_string(kGyroRangeMargin) +
-             " x sensors.gyro.max_rate " + std::to_string(config.gyro_max_rate_rad_s);
+      return "omega_b[" + std::to_string(i) + "]: |" + shortNumber(msg.omega_b[i]) +
+             "| rad/s beyond " + shortNumber(kGyroRangeMargin) +
+             " x sensors.gyro.max_rate " + shortNumber(config.gyro_max_rate_rad_s);
     }
     if (std::fabs(msg.delta_theta_b[i]) > max_rate * msg.interval_s) {
-      return "delta_theta_b[" + std::to_string(i) + "]: |" + std::to_string(msg.delta_theta_b[i]) +
-             "| rad beyond " + std::to_string(kGyroRangeMargin) +
-             " x sensors.gyro.max_rate x interval_s " + std::to_string(msg.interval_s);
+      return "delta_theta_b[" + std::to_string(i) + "]: |" + shortNumber(msg.delta_theta_b[i]) +
+             "| rad beyond " + shortNumber(kGyroRangeMargin) +
+             " x sensors.gyro.max_rate x interval_s " + shortNumber(msg.interval_s);
     }
   }
   out.sim_utime = msg.header.sim_utime;
@@ -476,9 +486,9 @@ std::string starTrackerFromMessage(const star_tracker_t& msg, StarTrackerMeasure
     const char* names[2] = {"sigma_cross_rad", "sigma_roll_rad"};
     for (int k = 0; k < 2; ++k) {
       if (sigmas[k] < kMinStarTrackerSigmaRad || sigmas[k] > kMaxStarTrackerSigmaRad) {
-        return std::string(names[k]) + ": " + std::to_string(sigmas[k]) + " rad outside [" +
-               std::to_string(kMinStarTrackerSigmaRad) + ", " +
-               std::to_string(kMaxStarTrackerSigmaRad) + "] (no star tracker)";
+        return std::string(names[k]) + ": " + shortNumber(sigmas[k]) + " rad outside [" +
+               shortNumber(kMinStarTrackerSigmaRad) + ", " +
+               shortNumber(kMaxStarTrackerSigmaRad) + "] (no star tracker)";
       }
     }
   }
@@ -522,9 +532,8 @@ std::string guidanceCommandFromMessage(const sim_command_t& msg, const Controlle
   // cannot follow is not a command (and an unbounded one overflowed the reference).
   if (c.verb == "track" && c.reference == "spin" &&
       std::fabs(c.rate_rad_s) > config.guidance.max_slew_rate) {
-    return "rate_rad_s: |" + std::to_string(c.rate_rad_s) +
-           "| rad/s beyond controller.limits.max_rate " +
-           std::to_string(config.guidance.max_slew_rate);
+    return "rate_rad_s: |" + shortNumber(c.rate_rad_s) +
+           "| rad/s beyond controller.limits.max_rate " + shortNumber(config.guidance.max_slew_rate);
   }
   out = c;
   return "";
