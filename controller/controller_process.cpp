@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <map>
 #include <optional>
 #include <vector>
 
@@ -135,6 +136,20 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
   // realtime: the newest simulation time any input has reached.
   SimMicros latest_input_utime = -1;
   auto noteInputTime = [&](SimMicros t) { latest_input_utime = std::max(latest_input_utime, t); };
+  // Lockstep restart: the first simulation time heard on each input channel. The restart acts
+  // from the latest of them, the start of the shortest history (GYRO: 512 messages = 5.12 s at
+  // 100 Hz), not from the first input heard: when STAR_TRACKER's reply came first (its 512 cover
+  // 102 s at 5 Hz, i.e. back to t = 0) it replayed every control instant since t = 0 in one
+  // burst, 1201 ACTUATOR_CMD after a kill at 60 s, past its own 512-message resend history: the
+  // dynamics lost some of the burst, asked for them too late (seq 62..67, history then held
+  // 618..1129) and stalled until run.lockstep_timeout (a second restart).
+  const bool lockstep_restart = lockstep && !input_options.owed_from_seq0;
+  std::map<std::string, SimMicros> first_heard;
+  auto noteHeard = [&](const std::string& channel, SimMicros t) {
+    if (!lockstep_restart) return;
+    const auto [it, inserted] = first_heard.emplace(channel, t);
+    if (!inserted) it->second = std::min(it->second, t);
+  };
 
   node.subscribe<gyro_t>(
       "GYRO",
@@ -143,6 +158,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
         const std::string why = gyroIncrementFromMessage(msg, config, sample);
         if (!why.empty()) node.countRejected(info.channel, why);
         if (lockstep) {
+          noteHeard("GYRO", msg.header.sim_utime);
           queue.addGyro(msg.header.sim_utime, sample, why.empty());
         } else if (why.empty()) {
           controller->onGyro(sample);
@@ -158,6 +174,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
           const std::string why = starTrackerFromMessage(msg, m);
           if (!why.empty()) node.countRejected(info.channel, why);
           if (lockstep) {
+            noteHeard("STAR_TRACKER", msg.header.sim_utime);
             queue.addStarTracker(msg.header.sim_utime, m, why.empty());
           } else if (why.empty()) {
             controller->onStarTracker(m);
@@ -174,6 +191,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
           const std::string why = truthFromMessage(msg, q, w);
           if (!why.empty()) node.countRejected(info.channel, why);
           if (lockstep) {
+            noteHeard("ATT_TRUTH", msg.header.sim_utime);
             queue.addTruth(msg.header.sim_utime, q, w, why.empty());
           } else if (why.empty()) {
             controller->onTruth(msg.header.sim_utime, q, w);
@@ -228,8 +246,22 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
       node.spinOnce(kSpinWaitS);
       if (lockstep) {
         while (!node.stopRequested()) {
-          if (next_control < 0 && queue.firstSeen() >= 0)
-            next_control = queue.firstControlInstant();
+          if (next_control < 0 && queue.firstSeen() >= 0) {
+            if (!lockstep_restart) {
+              next_control = queue.firstControlInstant();
+            } else if (first_heard.size() == 2) {  // GYRO and STAR_TRACKER (or ATT_TRUTH)
+              SimMicros latest_first = 0;
+              for (const auto& [channel, t] : first_heard) latest_first = std::max(latest_first, t);
+              next_control = config.control.nextAtOrAfter(latest_first);
+            } else {  // a restart waits until it has heard every input
+              const std::string heard = first_heard.empty() ? "" : first_heard.begin()->first;
+              std::vector<std::string> unheard;
+              for (const char* channel : {"GYRO", use_truth ? "ATT_TRUTH" : "STAR_TRACKER"})
+                if (heard != channel) unheard.push_back(channel);
+              if (!wait.waitFor(unheard, next_control)) return 1;
+              break;
+            }
+          }
           const std::vector<std::string> missing =
               queue.missingBy(std::max<SimMicros>(next_control, 0));
           if (!missing.empty()) {

@@ -540,6 +540,21 @@ void LcmNode::handleResendRequest(const lcm::ReceiveBuffer& rbuf, const std::str
   // looped over (a request may name any range).
   const std::int64_t kept_first = std::max(first, history.first_seq);
   const std::int64_t kept_last = std::min(last, newest);
+  // A request starting past our next seq cannot come from a follower of our stream (it never
+  // heard a seq we have not published): it follows an older instance on this channel, of which
+  // we are the restart, and has lost all we published so far, so it keeps asking by the dead
+  // stream's numbers (the lockstep dynamics after a controller restart whose whole first burst it
+  // lost: 1046 requests for ACTUATOR_CMD 1201.. that the restart, at seq 102, left unanswered
+  // until run.lockstep_timeout). Our newest message shows it the new stream, which it then asks
+  // for by our numbers.
+  if (first > newest + 1 && !history.payloads.empty()) {
+    const std::vector<std::uint8_t>& bytes = history.payloads.back();
+    if (lcm_.publish(request.channel, bytes.data(), static_cast<unsigned>(bytes.size())) == 0) {
+      ++counters_.resent_msgs;
+    } else {
+      ++counters_.publish_errors;
+    }
+  }
   // first >= 0, so last - first cannot overflow; its + 1 can (a request up to INT64_MAX).
   const std::int64_t span = last >= first ? last - first : -1;
   std::int64_t unavailable = span < 0 ? 0 : saturatingAdd(span, 1);
