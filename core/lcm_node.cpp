@@ -16,6 +16,8 @@
 #include <mutex>
 #include <unordered_map>
 
+#include "core/receive_memory.hpp"
+
 namespace attsim {
 namespace {
 
@@ -197,6 +199,13 @@ LcmNode::LcmNode(NodeConfig config)
       start_utime_(wallUtimeNow()),
       wall_publisher_id_(uniquePublisherId(start_utime_)) {
   publisher_id_ = config_.publisher_id > 0 ? config_.publisher_id : wall_publisher_id_;
+  // Once per process, before the first subscription allocates LCM's receive ring: its pages
+  // resident from the start, not as deep as the receive backlog has ever reached (issue 10 soak:
+  // RSS crept up after warm-up with a flat heap; core/receive_memory.hpp).
+  static const bool receive_memory_reserved = reserveReceiveMemory();
+  if (!receive_memory_reserved) {
+    spdlog::debug("could not reserve the LCM receive memory (mallopt refused)");
+  }
   if (!lcm_.good()) {
     throw NodeError("cannot create LCM for URL '" + url_ +
                     "': check the URL; for udpm:// multicast must be routed on the interface "

@@ -46,6 +46,8 @@ constexpr double kStallMarginS = 10.0;
 constexpr double kLoggerDrainTimeoutS = 10.0;
 // Wall time with no new truth, one truth period before the end, after which the run is over.
 constexpr double kFinalInstantWaitS = 2.0;
+// [-] LOG_PROGRESS reports LCM may queue for the launcher (only the newest one is used).
+constexpr int kProgressQueueCapacity = 16;
 constexpr double kTtyProgressPeriodS = 0.2;
 constexpr double kPlainProgressPeriodS = 5.0;
 
@@ -534,13 +536,20 @@ int runSimulation(const RunOptions& options) {
   // the moment its run loop ends, so the end is seen at once). The launcher used to decode every
   // ATT_TRUTH for it: ~15 % of the lockstep run's CPU for a 1 Hz progress display (issue 9). Not
   // listening to ATT_TRUTH also means no forged far-future truth can end the run early.
+  // Only the newest LOG_PROGRESS matters (a maximum), so LCM queues a few: with LcmNode's 1000,
+  // a stalled launcher queued up to 1000 reports (the logger sends ~5 per second of sim time:
+  // 500-1300/s of wall time in a lockstep run at 100-250x), past LCM's 200 kB receive ring, which
+  // then grows (a new, larger ring) and stays grown. What LCM drops while the queue is full comes
+  // again (the logger repeats its report every flush).
+  SubscribeOptions progress_options;
+  progress_options.queue_capacity = kProgressQueueCapacity;
   node.subscribe<log_progress_t>("LOG_PROGRESS", [&](const log_progress_t& msg, const RxInfo&) {
     // Nothing can be logged before it is published: progress beyond the dynamics' simulation
     // time is forged or corrupt (it would skip the wait for the logger at the end). The logger
     // repeats it, so what is dropped while the 1 Hz heartbeat time lags comes again.
     if (msg.complete_sim_utime > simUtime()) return;
     log_complete_utime = std::max(log_complete_utime, msg.complete_sim_utime);
-  });
+  }, progress_options);
   // A fleet shares one logger on run.prefix while each spacecraft's processes listen on their
   // own prefix: the launcher hands the logger's LOG_PROGRESS (flow control) to every spacecraft
   // and each of its RESEND requests to the spacecraft that owns the channel, same bytes.

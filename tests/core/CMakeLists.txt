@@ -13,6 +13,11 @@ add_executable(lcm_node_tests lcm_node_test.cpp)
 target_link_libraries(lcm_node_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
 gtest_discover_tests(lcm_node_tests)
 
+# core/receive_memory: LCM's receive allocations resident after the reservation (issue 10 soak).
+add_executable(receive_memory_tests receive_memory_test.cpp)
+target_link_libraries(receive_memory_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
+gtest_discover_tests(receive_memory_tests)
+
 # --realtime-priority / --timer-slack-ns plumbing (owner: rt).
 add_executable(realtime_sched_tests realtime_sched_test.cpp)
 target_link_libraries(realtime_sched_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
