@@ -84,12 +84,13 @@ target_link_libraries(fault_process_death_tests PRIVATE attsim_log attsim_node a
   nlohmann_json::nlohmann_json GTest::gtest PkgConfig::LCM Threads::Threads attsim_warnings)
 target_compile_definitions(fault_process_death_tests PRIVATE ATTSIM_BINARY="$<TARGET_FILE:attsim>")
 add_dependencies(fault_process_death_tests attsim attsim-dynamics attsim-gyro attsim-star-tracker
-  attsim-controller attsim-logger)
+  attsim-controller attsim-simple-controller attsim-logger)
 foreach(case
     LockstepDynamicsKilledResumesFromCheckpointWithIdenticalTruth
     LockstepGyroKilledMidSlewRejoinsAndTheSlewCompletes
     LockstepStarTrackerKilledMidSlewRejoinsAndTheSlewCompletes
     LockstepControllerKilledMidSlewTheSlewCompletesAndSettles
+    LockstepSimpleControllerKilledMidSlewTheSlewCompletesAndSettles
     LockstepLoggerKilledStartsANewSegmentAndLogInfoReportsTheGap
     RealtimeDynamicsKilledResumesFromTheCheckpointState
     RealtimeControllerKilledInHoldRegainsControlWithoutTransient

@@ -72,31 +72,12 @@ pid_t spawnIn(const std::string& netns, const std::vector<std::string>& args,
   std::vector<std::string> all;
   if (!netns.empty()) all = {"/usr/sbin/ip", "netns", "exec", netns};
   all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : all) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    if (!std::freopen(log_path.c_str(), "w", stdout) || !std::freopen(log_path.c_str(), "a", stderr))
-      ::_exit(126);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
+  return attsim_test::startChild(all, log_path, log_path);
 }
 
-class AcrossHosts : public ::testing::Test {
+class AcrossHosts : public WorkDirTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    work_ = fs::temp_directory_path() /
-            ("attsim_hosts_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(work_);
-    fs::create_directories(work_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(work_);
-  }
+  AcrossHosts() : WorkDirTest("attsim_hosts_") {}
 
   // Starts logger, controller, sensors, then the dynamics (the owner of time) last; waits for the
   // dynamics to end, gives the logger a moment, stops the rest. host_a / host_b: namespaces ("" =
@@ -127,14 +108,12 @@ class AcrossHosts : public ::testing::Test {
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // everyone subscribed
     const pid_t dynamics = spawnIn(host_a, args("dynamics/attsim-dynamics"), dir / "dynamics.log");
     if (during) during();
-    EXPECT_EQ(waitExit(dynamics, 50.0), 0) << readText(dir / "dynamics.log");
+    EXPECT_EQ(waitExit(dynamics, 50.0), 0) << readFile(dir / "dynamics.log");
     std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // logger catches up
     for (pid_t pid : others) ::kill(pid, SIGTERM);
     for (pid_t pid : others) EXPECT_EQ(waitExit(pid, 10.0), 0);
     return dir;
   }
-
-  fs::path work_;
 };
 
 TEST_F(AcrossHosts, LockstepRunOnTwoHostsGivesTheSingleHostTruth) {
@@ -192,8 +171,8 @@ TEST_F(AcrossHosts, RealtimeLinkDownForTwoSecondsControllerCoastsAndRecovers) {
   ASSERT_EQ(sh(std::string(ATTSIM_BIN_DIR) + "/tools/attsim log info --json " +
                (dir / "log.lcm").string() + " > " + info.string()),
             0);
-  const nlohmann::json j = nlohmann::json::parse(readText(info), nullptr, false);
-  ASSERT_FALSE(j.is_discarded()) << readText(info);
+  const nlohmann::json j = nlohmann::json::parse(readFile(info), nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << readFile(info);
   std::map<std::string, nlohmann::json> outages;
   for (const auto& c : j["channels"]) {
     for (const auto& o : c["outages"]) {
@@ -214,7 +193,7 @@ TEST_F(AcrossHosts, RealtimeLinkDownForTwoSecondsControllerCoastsAndRecovers) {
     EXPECT_EQ(outages.count(channel), 0U) << channel << " is host B's own: " << j.dump(1);
   }
   // The controller said it coasted (stale inputs), and the hold was regained by the end.
-  const std::string controller_log = readText(dir / "controller.log");
+  const std::string controller_log = readFile(dir / "controller.log");
   EXPECT_TRUE(controller_log.find("stale") != std::string::npos) << controller_log;
   const attitude_truth_t& last = truth.back().msg;
   const double error_deg = 2.0 * std::acos(std::min(1.0, std::fabs(last.q_ib[3]))) * 180.0 / kPi;

@@ -1,13 +1,9 @@
-// Shared helpers of the faults-a cases (process death, lossy bus): start `attsim run` as a real
-// process tree, watch simulation time on the bus, SIGKILL one component at a chosen sim time,
-// read the run's log (every part) back as decoded truth. Each case runs in its own private
+// Shared helpers of the faults-a cases (process death, lossy bus, across hosts): start `attsim
+// run` as a real process tree, watch simulation time on the bus, SIGKILL one component at a
+// chosen sim time, read the run's log (every part) back as decoded truth. The child-process and
+// work-directory helpers are tests/support/child_process.hpp's. Each case runs in its own private
 // network namespace (CTest: scripts/netns-run), so the LCM default URL is private to it.
 #pragma once
-
-#include <dirent.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -20,24 +16,22 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "attsim/attitude_truth_t.hpp"
 #include "logger/log_file.hpp"
+#include "tests/support/child_process.hpp"
 
 namespace attsim::faults {
 
 namespace fs = std::filesystem;
 
-inline std::string readText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using attsim_test::findProcess;
+using attsim_test::readFile;
+using attsim_test::waitExit;
+using attsim_test::WorkDirTest;
 
 inline nlohmann::json readSummary(const fs::path& run_dir) {
   std::ifstream in(run_dir / "summary.json");
@@ -49,62 +43,9 @@ inline nlohmann::json readSummary(const fs::path& run_dir) {
 inline pid_t startAttsim(const std::vector<std::string>& args, const fs::path& dir) {
   std::vector<std::string> all{ATTSIM_BINARY};
   all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& arg : all) argv.push_back(arg.data());
-  argv.push_back(nullptr);
-  const std::string out = (dir / "attsim.stdout").string();
-  const std::string err = (dir / "attsim.stderr").string();
-  std::fflush(nullptr);  // the child's freopen would write our unflushed output a second time
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) {
-      ::_exit(126);
-    }
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
+  return attsim_test::startChild(all, dir / "attsim.stdout", dir / "attsim.stderr");
 }
 #endif
-
-// Exit code, 128 + signal, or -1 after timeout (the launcher is then killed).
-inline int waitExit(pid_t pid, double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    int status = 0;
-    if (::waitpid(pid, &status, WNOHANG) == pid) {
-      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ::kill(pid, SIGKILL);
-  ::waitpid(pid, nullptr, 0);
-  return -1;
-}
-
-// The pid of the live process whose argv[0] ends in "/" + program and whose command line holds
-// run_dir (the launcher passes --run-dir RUN), or -1.
-inline pid_t findProcess(const std::string& program, const std::string& run_dir) {
-  pid_t found = -1;
-  DIR* proc = ::opendir("/proc");
-  if (proc == nullptr) return found;
-  while (const dirent* entry = ::readdir(proc)) {
-    const pid_t pid = static_cast<pid_t>(std::atoi(entry->d_name));
-    if (pid <= 0) continue;
-    std::ifstream in("/proc/" + std::string(entry->d_name) + "/cmdline");
-    std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const std::string argv0 = cmdline.substr(0, cmdline.find('\0'));
-    const std::string suffix = "/" + program;
-    if (argv0.size() >= suffix.size() &&
-        argv0.compare(argv0.size() - suffix.size(), suffix.size(), suffix) == 0 &&
-        cmdline.find(run_dir) != std::string::npos) {
-      found = pid;
-      break;
-    }
-  }
-  ::closedir(proc);
-  return found;
-}
 
 struct TruthRecord {
   std::int64_t sim_utime = 0;

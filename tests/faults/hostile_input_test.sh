@@ -13,6 +13,7 @@
 #  - the state stayed finite: every ATT_TRUTH and ATT_ESTIMATE of the real publishers in the log
 #    has only finite numbers (the log also holds the hostile datagrams, recorded raw).
 set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/hostile_common.sh"
 
 attsim=$1
 flooder=$2
@@ -26,33 +27,19 @@ trap 'rm -rf "$work"' EXIT
 run="$work/run"
 fail() {
   echo "hostile input: FAIL: $*" >&2
-  for f in "$run"/*.log; do
-    echo "---- $f" >&2
-    tail -8 "$f" >&2
-  done
-  tail -20 "$work/launcher.out" >&2
+  hostile_dump "$run" "$work/launcher.out"
   exit 1
 }
 
 "$attsim" run --clock realtime --duration "$duration" --out "$run" "${no_report[@]}" \
   >"$work/launcher.out" 2>&1 &
 launcher=$!
-flood_status=0
-"$flooder" --flood 12 --rate 600 --seed 11 || flood_status=$?
+hostile_flood "$flooder" 12 11
 status=0
 wait "$launcher" || status=$?
 echo "hostile input: attsim run exit $status, flooder exit $flood_status"
 tail -3 "$work/launcher.out"
-[[ $flood_status -eq 0 ]] || fail "a process did not count the hostile datagrams it was sent"
-[[ $status -eq 0 ]] || fail "attsim run exit $status"
-jq -e '.status == "complete"' "$run/summary.json" >/dev/null || fail "summary status not complete"
-restarts=$(jq '[.. | objects | select(has("restarts")) | .restarts | numbers] | add // 0' "$run/summary.json")
-[[ "$restarts" == "0" ]] || fail "$restarts restarts"
-for f in "$run"/*.log; do
-  if grep -qiE "segmentation|core dumped|terminate called|AddressSanitizer|std::bad_alloc" "$f"; then
-    fail "crash signs in $f"
-  fi
-done
+hostile_check_run "$run" "$flood_status" "$status"
 
 "$attsim" log info "$run/log.lcm" >"$work/info.txt" || fail "attsim log info failed on the log"
 "$attsim" export "$run/log.lcm" --csv "$work/csv" --channels 'ATT_TRUTH|ATT_ESTIMATE' \

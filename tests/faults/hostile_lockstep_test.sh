@@ -17,6 +17,7 @@
 #    prints doubles with 17 significant digits, so equal text is equal bits) to the unflooded
 #    run's: in lockstep nothing of the flood may reach the simulation.
 set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/hostile_common.sh"
 
 attsim=$1
 flooder=$2
@@ -27,36 +28,20 @@ work=$(mktemp -d /tmp/attsim-hostile-lockstep.XXXXXX)
 trap 'rm -rf "$work"' EXIT
 fail() {
   echo "hostile lockstep: FAIL: $*" >&2
-  for f in "$work"/flooded/*.log; do
-    [[ -f "$f" ]] || continue
-    echo "---- $f" >&2
-    tail -8 "$f" >&2
-  done
-  tail -20 "$work/flooded.out" >&2 || true
+  hostile_dump "$work/flooded" "$work/flooded.out"
   exit 1
 }
 
 "$attsim" run --clock lockstep --duration "$long_duration" --out "$work/flooded" --no-report \
   >"$work/flooded.out" 2>&1 &
 launcher=$!
-flood_status=0
-"$flooder" --flood 4 --rate 600 --seed 13 || flood_status=$?
+hostile_flood "$flooder" 4 13
 "$attsim" cmd stop >/dev/null
 status=0
 wait "$launcher" || status=$?
 echo "hostile lockstep: flooded run exit $status, flooder exit $flood_status (${SECONDS} s)"
 tail -2 "$work/flooded.out"
-[[ $flood_status -eq 0 ]] || fail "a process did not count the hostile datagrams it was sent"
-[[ $status -eq 0 ]] || fail "attsim run exit $status"
-summary="$work/flooded/summary.json"
-jq -e '.status == "complete"' "$summary" >/dev/null || fail "summary status not complete"
-restarts=$(jq '[.. | objects | select(has("restarts")) | .restarts | numbers] | add // 0' "$summary")
-[[ "$restarts" == "0" ]] || fail "$restarts restarts"
-for f in "$work"/flooded/*.log; do
-  if grep -qiE "segmentation|core dumped|terminate called|AddressSanitizer|std::bad_alloc" "$f"; then
-    fail "crash signs in $f"
-  fi
-done
+hostile_check_run "$work/flooded" "$flood_status" "$status"
 
 # The dynamics' truth rows (publisher_id 1: --instance 1), one line each, sim_utime first; the
 # wall-clock columns (log_utime: when the logger received it; header.utime) left out.

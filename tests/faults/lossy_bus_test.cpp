@@ -172,19 +172,13 @@ class GyroHeartbeats {
   std::thread thread_;
 };
 
-class LossyBus : public ::testing::Test {
+class LossyBus : public WorkDirTest {
  protected:
+  LossyBus() : WorkDirTest("attsim_lossy_") {}
   void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    work_ = fs::temp_directory_path() /
-            ("attsim_lossy_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(work_);
-    fs::create_directories(work_);
+    WorkDirTest::SetUp();
     std::ofstream(work_ / "lockstep.yaml") << kLockstepScenario;
     std::ofstream(work_ / "realtime.yaml") << kRealtimeScenario;
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(work_);
   }
 
   fs::path run(const std::string& name, const std::string& clock) {
@@ -197,7 +191,7 @@ class LossyBus : public ::testing::Test {
     const int code = waitExit(launcher, kRunTimeoutS);
     const double wall_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    EXPECT_EQ(code, 0) << readText(work_ / "attsim.stdout") << readText(work_ / "attsim.stderr");
+    EXPECT_EQ(code, 0) << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
     EXPECT_EQ(readSummary(run_dir).value("status", ""), "complete");
     std::printf("[ measured ] %s: %.1f s wall\n", name.c_str(), wall_s);
     return run_dir;
@@ -231,8 +225,6 @@ class LossyBus : public ::testing::Test {
     EXPECT_GT(n, 500);
     return n > 0 ? std::sqrt(sum / n) * 180.0 / kPi : 0.0;
   }
-
-  fs::path work_;
 };
 
 TEST_F(LossyBus, LockstepTruthUnderFivePercentLossIsByteIdentical) {
@@ -308,8 +300,8 @@ TEST_F(LossyBus, RealtimeBusDownForTwoSecondsTheRunSummaryNamesTheOutage) {
     std::this_thread::sleep_for(std::chrono::duration<double>(kOutageS));
   }
   const int code = waitExit(launcher, kRunTimeoutS);
-  const std::string out = readText(work_ / "attsim.stdout");
-  EXPECT_EQ(code, 0) << out << readText(work_ / "attsim.stderr");
+  const std::string out = readFile(work_ / "attsim.stdout");
+  EXPECT_EQ(code, 0) << out << readFile(work_ / "attsim.stderr");
   const nlohmann::json s = readSummary(run_dir);
   EXPECT_EQ(s.value("status", ""), "complete");
   std::map<std::string, nlohmann::json> outages;

@@ -59,107 +59,100 @@ void publishRaw(LcmNode& node, const std::string& channel, const std::vector<std
             0);
 }
 
-class NodeGate : public ::testing::TestWithParam<Delivery> {};
+// A node subscribed to GYRO as every lockstep / realtime consumer of a sensor is (owed from seq 0,
+// newest publisher only; delivery: the parameter), keeping the header of every delivered message.
+class NodeGate : public ::testing::TestWithParam<Delivery> {
+ protected:
+  NodeGate() : node_(memqConfig()) {
+    SubscribeOptions options;
+    options.delivery = GetParam();
+    options.owed_from_seq0 = true;
+    options.newest_publisher_only = true;
+    node_.subscribe<gyro_t>(
+        "GYRO", [this](const gyro_t& msg, const RxInfo&) { delivered_.push_back(msg.header); },
+        options);
+  }
+  // True once count messages have been delivered (within kDeliveryTimeoutS).
+  bool delivered(std::size_t count) {
+    return node_.spinUntil([&] { return delivered_.size() == count; }, kDeliveryTimeoutS);
+  }
+  std::vector<std::int64_t> deliveredSeqs() const {
+    std::vector<std::int64_t> seqs;
+    for (const header_t& h : delivered_) seqs.push_back(h.seq);
+    return seqs;
+  }
+  std::vector<std::int64_t> deliveredIds() const {
+    std::vector<std::int64_t> ids;
+    for (const header_t& h : delivered_) ids.push_back(h.publisher_id);
+    return ids;
+  }
+
+  LcmNode node_;
+  std::vector<header_t> delivered_;
+};
 
 TEST_P(NodeGate, NonFiniteMessageFromUnknownPublisherIsRejectedAndDoesNotRetireTheRealStream) {
-  LcmNode node(memqConfig());
-  SubscribeOptions options;
-  options.delivery = GetParam();
-  options.owed_from_seq0 = true;
-  options.newest_publisher_only = true;
-  std::vector<std::int64_t> delivered_seqs;
-  node.subscribe<gyro_t>(
-      "GYRO", [&](const gyro_t& msg, const RxInfo&) { delivered_seqs.push_back(msg.header.seq); },
-      options);
-
-  publishRaw(node, "GYRO", encodeGyro(kRealPublisher, 0, 0.1));
-  ASSERT_TRUE(node.spinUntil([&] { return delivered_seqs.size() == 1; }, kDeliveryTimeoutS));
+  publishRaw(node_, "GYRO", encodeGyro(kRealPublisher, 0, 0.1));
+  ASSERT_TRUE(delivered(1));
   for (double bad : {std::nan(""), std::numeric_limits<double>::infinity(),
                      -std::numeric_limits<double>::infinity()}) {
-    publishRaw(node, "GYRO", encodeGyro(kHostilePublisher, 0, bad));
-    publishRaw(node, "GYRO", encodeGyro(kHostilePublisher, 7, bad));
+    publishRaw(node_, "GYRO", encodeGyro(kHostilePublisher, 0, bad));
+    publishRaw(node_, "GYRO", encodeGyro(kHostilePublisher, 7, bad));
   }
-  node.spinUntil([] { return false; }, kQuietWaitS);
-  publishRaw(node, "GYRO", encodeGyro(kRealPublisher, 1, 0.2));
-  ASSERT_TRUE(node.spinUntil([&] { return delivered_seqs.size() == 2; }, kDeliveryTimeoutS));
+  node_.spinUntil([] { return false; }, kQuietWaitS);
+  publishRaw(node_, "GYRO", encodeGyro(kRealPublisher, 1, 0.2));
+  ASSERT_TRUE(delivered(2));
 
-  EXPECT_EQ(delivered_seqs, (std::vector<std::int64_t>{0, 1}));
-  EXPECT_EQ(node.counters().rejected, 6);
-  EXPECT_EQ(node.counters().new_publishers, 0);
-  EXPECT_EQ(node.counters().stale_publisher, 0);
-  EXPECT_EQ(node.counters().seq_gaps, 0);
-  EXPECT_EQ(node.counters().decode_errors, 0);
+  EXPECT_EQ(deliveredSeqs(), (std::vector<std::int64_t>{0, 1}));
+  EXPECT_EQ(node_.counters().rejected, 6);
+  EXPECT_EQ(node_.counters().new_publishers, 0);
+  EXPECT_EQ(node_.counters().stale_publisher, 0);
+  EXPECT_EQ(node_.counters().seq_gaps, 0);
+  EXPECT_EQ(node_.counters().decode_errors, 0);
 }
 
 TEST_P(NodeGate, FarFutureMessageFromANewPublisherIsRejectedAndDoesNotRetireTheRealStream) {
   // A restart resumes at or before the time it left; a well-formed message far ahead of it from a
   // larger publisher_id is forged or corrupt (issue 10 item 2) and must not take the channel over.
-  LcmNode node(memqConfig());
-  SubscribeOptions options;
-  options.delivery = GetParam();
-  options.owed_from_seq0 = true;
-  options.newest_publisher_only = true;
-  std::vector<std::int64_t> delivered_ids;
-  node.subscribe<gyro_t>(
-      "GYRO",
-      [&](const gyro_t& msg, const RxInfo&) { delivered_ids.push_back(msg.header.publisher_id); },
-      options);
-  publishRaw(node, "GYRO", encodeGyro(kRealPublisher, 0, 0.1));
-  ASSERT_TRUE(node.spinUntil([&] { return delivered_ids.size() == 1; }, kDeliveryTimeoutS));
+  publishRaw(node_, "GYRO", encodeGyro(kRealPublisher, 0, 0.1));
+  ASSERT_TRUE(delivered(1));
   constexpr std::int64_t kFarFutureUs = std::int64_t{1} << 60;  // ~36,000 years
-  publishRaw(node, "GYRO", encodeGyro(kHostilePublisher, 0, 0.1, kFarFutureUs));
-  publishRaw(node, "GYRO", encodeGyro(kHostilePublisher, 1, 0.1, 3'600'000'000));  // +1 h
-  node.spinUntil([] { return false; }, kQuietWaitS);
-  publishRaw(node, "GYRO", encodeGyro(kRealPublisher, 1, 0.2));
-  ASSERT_TRUE(node.spinUntil([&] { return delivered_ids.size() == 2; }, kDeliveryTimeoutS));
-  EXPECT_EQ(delivered_ids, (std::vector<std::int64_t>{kRealPublisher, kRealPublisher}));
-  EXPECT_EQ(node.counters().rejected, 2);
-  EXPECT_EQ(node.counters().new_publishers, 0);
-  EXPECT_EQ(node.counters().stale_publisher, 0);
+  publishRaw(node_, "GYRO", encodeGyro(kHostilePublisher, 0, 0.1, kFarFutureUs));
+  publishRaw(node_, "GYRO", encodeGyro(kHostilePublisher, 1, 0.1, 3'600'000'000));  // +1 h
+  node_.spinUntil([] { return false; }, kQuietWaitS);
+  publishRaw(node_, "GYRO", encodeGyro(kRealPublisher, 1, 0.2));
+  ASSERT_TRUE(delivered(2));
+  EXPECT_EQ(deliveredIds(), (std::vector<std::int64_t>{kRealPublisher, kRealPublisher}));
+  EXPECT_EQ(node_.counters().rejected, 2);
+  EXPECT_EQ(node_.counters().new_publishers, 0);
+  EXPECT_EQ(node_.counters().stale_publisher, 0);
 }
 
 TEST_P(NodeGate, RestartAtOrBeforeTheCurrentTimeStillRetiresTheOldStream) {
   // The far-future rule must leave real restarts alone: a larger publisher_id whose first message
   // is at an earlier time (the dynamics resuming from a checkpoint) or slightly later (a realtime
   // restart takes wall time) is the new stream.
-  LcmNode node(memqConfig());
-  SubscribeOptions options;
-  options.delivery = GetParam();
-  options.owed_from_seq0 = true;
-  options.newest_publisher_only = true;
-  std::vector<std::int64_t> delivered_ids;
-  node.subscribe<gyro_t>(
-      "GYRO",
-      [&](const gyro_t& msg, const RxInfo&) { delivered_ids.push_back(msg.header.publisher_id); },
-      options);
   for (std::int64_t seq = 0; seq < 3; ++seq) {
-    publishRaw(node, "GYRO", encodeGyro(kRealPublisher, seq, 0.1, 100'000'000 + 10'000 * seq));
+    publishRaw(node_, "GYRO", encodeGyro(kRealPublisher, seq, 0.1, 100'000'000 + 10'000 * seq));
   }
-  ASSERT_TRUE(node.spinUntil([&] { return delivered_ids.size() == 3; }, kDeliveryTimeoutS));
-  publishRaw(node, "GYRO", encodeGyro(kRealPublisher + 1, 0, 0.1, 80'000'000));  // earlier
-  ASSERT_TRUE(node.spinUntil([&] { return delivered_ids.size() == 4; }, kDeliveryTimeoutS));
-  publishRaw(node, "GYRO", encodeGyro(kRealPublisher + 2, 0, 0.1, 105'000'000));  // +5 s
-  ASSERT_TRUE(node.spinUntil([&] { return delivered_ids.size() == 5; }, kDeliveryTimeoutS));
-  EXPECT_EQ(delivered_ids.back(), kRealPublisher + 2);
-  EXPECT_EQ(node.counters().new_publishers, 2);
-  EXPECT_EQ(node.counters().rejected, 0);
+  ASSERT_TRUE(delivered(3));
+  publishRaw(node_, "GYRO", encodeGyro(kRealPublisher + 1, 0, 0.1, 80'000'000));  // earlier
+  ASSERT_TRUE(delivered(4));
+  publishRaw(node_, "GYRO", encodeGyro(kRealPublisher + 2, 0, 0.1, 105'000'000));  // +5 s
+  ASSERT_TRUE(delivered(5));
+  EXPECT_EQ(deliveredIds().back(), kRealPublisher + 2);
+  EXPECT_EQ(node_.counters().new_publishers, 2);
+  EXPECT_EQ(node_.counters().rejected, 0);
 }
 
 TEST_P(NodeGate, NonFiniteMessageFromTheFollowedPublisherStillReachesTheHandler) {
   // Lockstep consumers count a rejected message as "arrived" for its instant (the last valid
   // input stays): the node must keep handing the followed publisher's messages over.
-  LcmNode node(memqConfig());
-  SubscribeOptions options;
-  options.delivery = GetParam();
-  options.owed_from_seq0 = true;
-  options.newest_publisher_only = true;
-  int handled = 0;
-  node.subscribe<gyro_t>("GYRO", [&](const gyro_t&, const RxInfo&) { ++handled; }, options);
-  publishRaw(node, "GYRO", encodeGyro(kRealPublisher, 0, 0.1));
-  publishRaw(node, "GYRO", encodeGyro(kRealPublisher, 1, std::nan("")));
-  publishRaw(node, "GYRO", encodeGyro(kRealPublisher, 2, 0.3));
-  ASSERT_TRUE(node.spinUntil([&] { return handled == 3; }, kDeliveryTimeoutS));
-  EXPECT_EQ(node.counters().rejected, 0);  // the handler judges (and counts) it
+  publishRaw(node_, "GYRO", encodeGyro(kRealPublisher, 0, 0.1));
+  publishRaw(node_, "GYRO", encodeGyro(kRealPublisher, 1, std::nan("")));
+  publishRaw(node_, "GYRO", encodeGyro(kRealPublisher, 2, 0.3));
+  ASSERT_TRUE(delivered(3));
+  EXPECT_EQ(node_.counters().rejected, 0);  // the handler judges (and counts) it
 }
 
 TEST(NodeGateCounters, HostileSeqNumbersFromNewPublishersDoNotOverflowSeqGaps) {

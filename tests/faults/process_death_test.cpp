@@ -69,18 +69,9 @@ double rateNorm(const attitude_truth_t& truth) {
                    truth.omega_b[2] * truth.omega_b[2]);
 }
 
-class ProcessDeath : public ::testing::Test {
+class ProcessDeath : public WorkDirTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    work_ = fs::temp_directory_path() /
-            ("attsim_faults_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(work_);
-    fs::create_directories(work_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(work_);
-  }
+  ProcessDeath() : WorkDirTest("attsim_faults_") {}
 
   fs::path scenario(const char* text) {
     const fs::path path = work_ / "scenario.yaml";
@@ -107,6 +98,7 @@ class ProcessDeath : public ::testing::Test {
       EXPECT_TRUE(reached) << "sim time never reached " << kill_at_s << " s";
       std::string program = "attsim-" + victim;  // scenario key star_tracker: attsim-star-tracker
       std::replace(program.begin(), program.end(), '_', '-');
+      if (victim == "controller" && !controller_program_.empty()) program = controller_program_;
       const pid_t pid = findProcess(program, run_dir.string());
       EXPECT_GT(pid, 0) << "no attsim-" << victim << " running";
       if (reached && pid > 0) {
@@ -116,7 +108,7 @@ class ProcessDeath : public ::testing::Test {
     }
     const int code = waitExit(launcher, kRunTimeoutS);
     heard_ = watch.heard();
-    EXPECT_EQ(code, 0) << readText(work_ / "attsim.stdout") << readText(work_ / "attsim.stderr");
+    EXPECT_EQ(code, 0) << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
     nlohmann::json s = readSummary(run_dir);
     EXPECT_EQ(s.value("status", ""), "complete");
     EXPECT_EQ(s.value("restarts", -1), victim.empty() ? 0 : 1) << s.dump(1);
@@ -182,7 +174,34 @@ class ProcessDeath : public ::testing::Test {
   // [us] the final hold: the slew has ended and settled (schedule hold at 70 s).
   static constexpr std::int64_t kFinalHoldFromUs = 70'000'000;
 
-  fs::path work_;
+  // The controller SIGKILLed mid-slew in lockstep (scenario_text names the controller program):
+  // the run completes with one restart (run()), the slew completes and settles, with no
+  // transient above the detumble threshold in the final hold.
+  void expectLockstepControllerKillCompletesSlew(const char* scenario_text) {
+    // The truth from the log (complete in lockstep), not the passive listener (it may miss the
+    // last datagrams under load: once 78.6 s was the last it heard).
+    const auto truth = readTruth(run("killed", scenario(scenario_text), "lockstep", "controller",
+                                     kKillAtS) /
+                                 "log.lcm");
+    ASSERT_FALSE(truth.empty());
+    const TruthRecord* last = &truth.front();
+    double max_hold_rate = 0.0;
+    for (const auto& r : truth) {
+      if (r.sim_utime > last->sim_utime) last = &r;
+      if (r.sim_utime >= kFinalHoldFromUs) max_hold_rate = std::max(max_hold_rate, rateNorm(r.msg));
+    }
+    const double final_error = pointingErrorDeg(last->msg, kSlewTarget);
+    std::printf("[ measured ] %s killed at %.2f s: final pointing error %.3g deg at %.2f s; "
+                "max |omega_b| in the final hold %.3g rad/s\n",
+                controller_program_.empty() ? "attsim-controller" : controller_program_.c_str(),
+                killed_at_us_ * 1e-6, final_error, last->sim_utime * 1e-6, max_hold_rate);
+    EXPECT_GE(last->sim_utime, 79'000'000);
+    EXPECT_LT(final_error, kSettledDeg);
+    EXPECT_LT(max_hold_rate, kDetumbleThreshold);
+  }
+
+  // The program run() kills for victim "controller" (empty: attsim-controller).
+  std::string controller_program_;
   std::vector<TruthRecord> heard_;  // truth heard on the bus during the last run
   std::int64_t killed_at_us_ = -1;  // sim time seen on the bus just before the SIGKILL
 };
@@ -228,7 +247,7 @@ TEST_F(ProcessDeath, LockstepDynamicsKilledResumesFromCheckpointWithIdenticalTru
   EXPECT_GT(first_of_second, 0);
   EXPECT_LE(first_of_second, killed_at_us_);
   EXPECT_GT(first_of_second, killed_at_us_ - 2 * checkpoint_us);
-  EXPECT_NE(readText(killed / "dynamics.log").find("resumed from"), std::string::npos);
+  EXPECT_NE(readFile(killed / "dynamics.log").find("resumed from"), std::string::npos);
 }
 
 TEST_F(ProcessDeath, LockstepGyroKilledMidSlewRejoinsAndTheSlewCompletes) {
@@ -245,21 +264,16 @@ TEST_F(ProcessDeath, LockstepStarTrackerKilledMidSlewRejoinsAndTheSlewCompletes)
 // with no transient above the detumble threshold in the final hold. (It does not yet skip the
 // replayed history nor re-plan the slew from its estimate: see the faults-a2 report.)
 TEST_F(ProcessDeath, LockstepControllerKilledMidSlewTheSlewCompletesAndSettles) {
-  run("killed", scenario(kSlewScenario), "lockstep", "controller", kKillAtS);
-  ASSERT_FALSE(heard_.empty());
-  const TruthRecord* last = &heard_.front();
-  double max_hold_rate = 0.0;
-  for (const auto& r : heard_) {
-    if (r.sim_utime > last->sim_utime) last = &r;
-    if (r.sim_utime >= kFinalHoldFromUs) max_hold_rate = std::max(max_hold_rate, rateNorm(r.msg));
-  }
-  const double final_error = pointingErrorDeg(last->msg, kSlewTarget);
-  std::printf("[ measured ] controller killed at %.2f s: final pointing error %.3g deg at %.2f s; "
-              "max |omega_b| in the final hold %.3g rad/s\n",
-              killed_at_us_ * 1e-6, final_error, last->sim_utime * 1e-6, max_hold_rate);
-  EXPECT_GE(last->sim_utime, 79'000'000);
-  EXPECT_LT(final_error, kSettledDeg);
-  EXPECT_LT(max_hold_rate, kDetumbleThreshold);
+  expectLockstepControllerKillCompletesSlew(kSlewScenario);
+}
+
+// The same with attsim-simple-controller in the controller's place (the swap example; the same
+// process loop, controller_process.cpp): one restart, the restarted controller re-acquires.
+TEST_F(ProcessDeath, LockstepSimpleControllerKilledMidSlewTheSlewCompletesAndSettles) {
+  controller_program_ = "attsim-simple-controller";
+  const std::string text =
+      std::string(kSlewScenario) + "processes:\n  controller: {command: [attsim-simple-controller]}\n";
+  expectLockstepControllerKillCompletesSlew(text.c_str());
 }
 
 // The logger SIGKILLed mid-run in lockstep: the dynamics waits on LOG_PROGRESS while no logger
@@ -287,8 +301,8 @@ TEST_F(ProcessDeath, LockstepLoggerKilledStartsANewSegmentAndLogInfoReportsTheGa
   const std::string command = std::string(ATTSIM_BINARY) + " log info --json " +
                               (killed / "log.lcm").string() + " > " + info.string();
   ASSERT_EQ(std::system(command.c_str()), 0);
-  const nlohmann::json j = nlohmann::json::parse(readText(info), nullptr, false);
-  ASSERT_FALSE(j.is_discarded()) << readText(info);
+  const nlohmann::json j = nlohmann::json::parse(readFile(info), nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << readFile(info);
   std::int64_t truth_gaps = -1;
   for (const auto& c : j["channels"]) {
     if (c.value("channel", std::string()) == "ATT_TRUTH") truth_gaps = c.value("seq_gaps", -1);
@@ -370,8 +384,8 @@ TEST_F(ProcessDeath, RealtimeLoggerKilledStartsANewSegmentAndLogInfoReportsTheGa
   const std::string command = std::string(ATTSIM_BINARY) + " log info --json " +
                               (killed / "log.lcm").string() + " > " + info.string();
   ASSERT_EQ(std::system(command.c_str()), 0);
-  const nlohmann::json j = nlohmann::json::parse(readText(info), nullptr, false);
-  ASSERT_FALSE(j.is_discarded()) << readText(info);
+  const nlohmann::json j = nlohmann::json::parse(readFile(info), nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << readFile(info);
   std::printf("[ measured ] log info: %s\n", j.dump().substr(0, 2000).c_str());
   std::int64_t truth_gaps = -1;
   if (j.contains("channels")) {

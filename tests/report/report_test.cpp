@@ -3,19 +3,14 @@
 // deviation read off the run matches the configured angle random walk; a log with channels
 // missing gives notes instead of plots, never a crash.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cmath>
-#include <csignal>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "attsim/attitude_truth_t.hpp"
@@ -23,6 +18,7 @@
 #include "core/quaternion.hpp"
 #include "core/scenario.hpp"
 #include "logger/log_file.hpp"
+#include "tests/support/child_process.hpp"
 #include "tools/report_builder.hpp"
 
 namespace fs = std::filesystem;
@@ -48,12 +44,7 @@ constexpr double kMinFractionInside3Sigma = 0.9;
 // A screenshot of the rendered page with seven images: far above an empty white page.
 constexpr std::uintmax_t kMinScreenshotBytes = 100 * 1024;
 
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using attsim_test::readFile;
 
 std::uint32_t bigEndian32(const std::string& bytes, std::size_t at) {
   std::uint32_t v = 0;
@@ -78,30 +69,7 @@ void expectValidPng(const fs::path& path, std::uintmax_t min_bytes) {
 }
 
 // Runs argv with stdout/stderr to log; exit code, 128 + signal, or -1 after timeout.
-int runProgram(std::vector<std::string> args, const fs::path& log, double timeout_s) {
-  std::vector<char*> argv;
-  for (auto& arg : args) argv.push_back(arg.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    if (!std::freopen(log.c_str(), "w", stdout) || !std::freopen(log.c_str(), "a", stderr)) {
-      ::_exit(126);
-    }
-    ::execvp(argv[0], argv.data());
-    ::_exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    int status = 0;
-    if (::waitpid(pid, &status, WNOHANG) == pid) {
-      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ::kill(pid, SIGKILL);
-  ::waitpid(pid, nullptr, 0);
-  return -1;
-}
+using attsim_test::runChild;
 
 fs::path freshDir(const std::string& name) {
   const fs::path dir = fs::temp_directory_path() /
@@ -120,11 +88,11 @@ class ReportFromRun : public ::testing::Test {
     fs::remove_all(work_);
     fs::create_directories(work_);
     run_dir_ = work_ / "run";
-    run_status_ = runProgram({ATTSIM_BINARY, "run", "--duration", std::to_string(kRunDurationS),
+    run_status_ = runChild({ATTSIM_BINARY, "run", "--duration", std::to_string(kRunDurationS),
                               "--out", run_dir_.string(), "--progress", "none"},
                              work_ / "run.out", 150.0);
     if (run_status_ != 0) return;
-    report_status_ = runProgram({ATTSIM_BINARY, "report", run_dir_.string()},
+    report_status_ = runChild({ATTSIM_BINARY, "report", run_dir_.string()},
                                 work_ / "report.out", 60.0);
   }
   void SetUp() override {
@@ -200,7 +168,7 @@ TEST_F(ReportFromRun, HeadlessChromiumRendersTheReport) {
   }
   const fs::path shot = work_ / "report_screenshot.png";
   const fs::path profile = work_ / "chromium-profile";
-  const int status = runProgram(
+  const int status = runChild(
       {"chromium", "--headless", "--no-sandbox", "--disable-gpu", "--user-data-dir=" + profile.string(),
        "--screenshot=" + shot.string(), "--window-size=1200,3000",
        "file://" + fs::absolute(run_dir_ / "report.html").string()},

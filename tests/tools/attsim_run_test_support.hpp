@@ -1,86 +1,30 @@
 // Shared by the tests that start `attsim` as a child process (run_command_test,
 // run_multicraft_test): a fresh work directory per test, the child started with its output in
-// files, its exit waited for with a timeout, the run directory's summary and log payloads read.
-// Header only: each test binary includes it once.
+// files, its exit waited for with a timeout (tests/support/child_process.hpp), the run
+// directory's summary and log payloads read. Header only: each test binary includes it once.
 #pragma once
 
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <chrono>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <gtest/gtest.h>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
-#include <thread>
 #include <utility>
 #include <vector>
+
+#include "tests/support/child_process.hpp"
 
 namespace attsim_test {
 
 namespace fs = std::filesystem;
 
-inline std::string readFile(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 inline nlohmann::json readSummary(const fs::path& run_dir) {
   return nlohmann::json::parse(readFile(run_dir / "summary.json"));
-}
-
-// Exit code, 128 + signal, or -1 after the timeout (the child is then killed and reaped).
-inline int waitExit(pid_t pid, double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    int status = 0;
-    if (::waitpid(pid, &status, WNOHANG) == pid) {
-      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ::kill(pid, SIGKILL);
-  ::waitpid(pid, nullptr, 0);
-  return -1;
-}
-
-// Live processes (not zombies) whose /proc/PID/stat and raw cmdline (arguments separated by NUL)
-// satisfy match; this process is never listed.
-inline std::vector<pid_t> findProcesses(
-    const std::function<bool(const std::string& stat, const std::string& cmdline)>& match) {
-  std::vector<pid_t> found;
-  for (const auto& entry : fs::directory_iterator("/proc")) {
-    const std::string name = entry.path().filename().string();
-    if (name.empty() || !std::all_of(name.begin(), name.end(), ::isdigit)) continue;
-    const pid_t pid = static_cast<pid_t>(std::stoi(name));
-    if (pid == ::getpid()) continue;
-    const std::string stat = readFile(entry.path() / "stat");
-    const auto close = stat.rfind(')');
-    if (close == std::string::npos || close + 2 >= stat.size()) continue;  // gone meanwhile
-    if (stat[close + 2] == 'Z') continue;  // zombie awaiting its reaper
-    if (match(stat, readFile(entry.path() / "cmdline"))) found.push_back(pid);
-  }
-  return found;
-}
-
-// Parent pid from a /proc/PID/stat line.
-inline pid_t parentOf(const std::string& stat) {
-  std::istringstream fields(stat.substr(stat.rfind(')') + 2));
-  char state = '?';
-  pid_t ppid = 0;
-  fields >> state >> ppid;
-  return ppid;
 }
 
 // Payloads of the channels by (publisher_id, seq), header.utime (bytes 8..15: after the 8-byte
@@ -122,22 +66,11 @@ inline std::size_t differingPayloads(const PayloadsByStream& a, const PayloadsBy
 
 // A test with its own work directory (removed after a passing test, kept after a failure) that
 // runs ATTSIM_BINARY with its stdout / stderr in WORK/TAG.stdout and WORK/TAG.stderr.
-class AttsimRunTest : public ::testing::Test {
+class AttsimRunTest : public WorkDirTest {
  protected:
   // work_prefix names the work directory; run_timeout_s bounds runAttsim.
   AttsimRunTest(std::string work_prefix, double run_timeout_s)
-      : work_prefix_(std::move(work_prefix)), run_timeout_s_(run_timeout_s) {}
-
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    work_ = fs::temp_directory_path() /
-            (work_prefix_ + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(work_);
-    fs::create_directories(work_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(work_);
-  }
+      : WorkDirTest(std::move(work_prefix)), run_timeout_s_(run_timeout_s) {}
 
   fs::path writeScenario(const std::string& name, const std::string& body) {
     const fs::path path = work_ / name;
@@ -150,24 +83,7 @@ class AttsimRunTest : public ::testing::Test {
                     const std::vector<std::string>& env = {}) {
     std::vector<std::string> all{ATTSIM_BINARY};
     all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& arg : all) argv.push_back(arg.data());
-    argv.push_back(nullptr);
-    const std::string out = (work_ / (tag + ".stdout")).string();
-    const std::string err = (work_ / (tag + ".stderr")).string();
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) {
-        ::_exit(126);
-      }
-      for (const std::string& setting : env) {
-        const auto eq = setting.find('=');
-        ::setenv(setting.substr(0, eq).c_str(), setting.substr(eq + 1).c_str(), 1);
-      }
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-    return pid;
+    return startChild(all, work_ / (tag + ".stdout"), work_ / (tag + ".stderr"), env);
   }
 
   int runAttsim(const std::vector<std::string>& args, const std::string& tag = "attsim",
@@ -180,10 +96,7 @@ class AttsimRunTest : public ::testing::Test {
     return readFile(work_ / (tag + ".stdout")) + readFile(work_ / (tag + ".stderr"));
   }
 
-  fs::path work_;
-
  private:
-  std::string work_prefix_;
   double run_timeout_s_;
 };
 
