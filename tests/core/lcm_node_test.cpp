@@ -565,15 +565,16 @@ TEST(LcmNode, HeartbeatReportsCountersStateAndMainOutputRate) {
 
 TEST(LcmNode, TimersKeepTheirPeriodWithoutDriftOrBusyWaiting) {
   LcmNode node(memqConfig());
-  constexpr double kPeriodS = 0.04;
-  constexpr double kRunS = 2.0;
-  // Every 4th callback blocks the loop for 1.3 periods, so the next tick fires 0.3 period late.
-  // Absolute deadlines put the tick after it back on the t0 + k period grid; a relative timer
-  // (next = fire time + period, or end of callback + period) would stay 0.3 period off it and
-  // slide further at every block, so its lateness past the grid would spread over the whole
-  // period (median ~ period / 2). On the grid, lateness is the wake-up latency but for the
-  // quarter of ticks right after a block.
-  constexpr double kBlockS = 1.3 * kPeriodS;
+  constexpr double kPeriodS = 0.1;
+  constexpr double kRunS = 4.0;
+  // Every 4th callback blocks the loop for 1.5 periods, so the tick after it fires half a period
+  // late. Absolute deadlines (t0 + k period) put the tick after that back on the grid, only half
+  // a period later; a relative timer (next = fire time + period, or end of callback + period)
+  // can never fire two ticks less than a period apart. No wake-up latency enters this unless it
+  // exceeds a quarter period (25 ms) after every one of the ten blocks: how late a loaded
+  // machine wakes a sleeper is measured by bench/timer_floor_bench, not asserted here.
+  constexpr double kBlockS = 1.5 * kPeriodS;
+  constexpr double kCatchUpIntervalS = 0.75 * kPeriodS;
   std::vector<double> tick_times_s;
   const double t0 = monotonicNow();
   node.addTimer(kPeriodS, [&] {
@@ -595,30 +596,23 @@ TEST(LcmNode, TimersKeepTheirPeriodWithoutDriftOrBusyWaiting) {
   const int nominal_ticks = static_cast<int>(kRunS / kPeriodS);
   const int ticks = static_cast<int>(tick_times_s.size());
   EXPECT_LE(ticks, nominal_ticks);
-  ASSERT_GE(ticks, 5);
+  ASSERT_GE(ticks, 8);
   // A tick serves deadline k = floor((t - t0) / period), never one before the first, never one
   // twice (a late tick skips what it overslept, it does not bunch).
-  std::vector<double> lateness_s;
   long previous_deadline = 0;
-  for (double t : tick_times_s) {
-    const double since_s = t - t0;
-    const long deadline = static_cast<long>(std::floor(since_s / kPeriodS));
+  double shortest_interval_s = INFINITY;
+  for (std::size_t i = 0; i < tick_times_s.size(); ++i) {
+    const long deadline = static_cast<long>(std::floor((tick_times_s[i] - t0) / kPeriodS));
     EXPECT_GT(deadline, previous_deadline) << "tick before the first deadline or bunched";
     previous_deadline = deadline;
-    lateness_s.push_back(since_s - kPeriodS * static_cast<double>(deadline));
+    if (i > 0) {
+      shortest_interval_s = std::min(shortest_interval_s, tick_times_s[i] - tick_times_s[i - 1]);
+    }
   }
-  std::nth_element(lateness_s.begin(), lateness_s.begin() + lateness_s.size() / 2,
-                   lateness_s.end());
-  const double median_lateness_s = lateness_s[lateness_s.size() / 2];
-  RecordProperty("median_lateness_us", std::to_string(1e6 * median_lateness_s));
+  RecordProperty("shortest_interval_us", std::to_string(1e6 * shortest_interval_s));
   RecordProperty("cpu_fraction", std::to_string(cpu_s / wall_s));
   RecordProperty("ticks", ticks);
-  // On the grid: a quarter period (10 ms) of median lateness separates the two timers by a
-  // factor 2 and is 100x the ~0.1 ms wake-up latency of an idle machine (a loaded one wakes a
-  // sleeper within a few ms: bench/timer_floor_bench measures it; this is no latency test).
-  // (The ticks after a block, 0.3 period late, are a quarter of all: below the median.)
-  constexpr double kMaxMedianLatenessS = 0.25 * kPeriodS;
-  EXPECT_LT(median_lateness_s, kMaxMedianLatenessS);
+  EXPECT_LT(shortest_interval_s, kCatchUpIntervalS) << "no tick caught up with the grid";
   // A busy loop would burn ~100 % of a core (its share of one under load); sleeping in ppoll
   // costs well under 5 %.
   constexpr double kMaxCpuFraction = 0.05;
