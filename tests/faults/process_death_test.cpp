@@ -136,14 +136,20 @@ class ProcessDeath : public WorkDirTest {
     run("reference", s, "lockstep");
     std::map<std::int64_t, std::vector<std::uint8_t>> reference;
     for (const auto& r : heard_) reference[r.sim_utime] = r.payload;
-    run("killed", s, "lockstep", victim, kKillAtS);
+    const fs::path killed = run("killed", s, "lockstep", victim, kKillAtS);
     ASSERT_FALSE(heard_.empty());
-    std::size_t before_kill = 0, differing_before_kill = 0;
+    // The end of the run from the log (complete in lockstep): the passive listener may miss the
+    // last datagrams under load.
+    const auto logged = readTruth(killed / "log.lcm");
+    ASSERT_FALSE(logged.empty());
     double max_hold_rate = 0.0;
-    const TruthRecord* last = &heard_.front();
-    for (const auto& r : heard_) {
+    const TruthRecord* last = &logged.front();
+    for (const auto& r : logged) {
       if (r.sim_utime > last->sim_utime) last = &r;
       if (r.sim_utime >= kFinalHoldFromUs) max_hold_rate = std::max(max_hold_rate, rateNorm(r.msg));
+    }
+    std::size_t before_kill = 0, differing_before_kill = 0;
+    for (const auto& r : heard_) {
       // Truth up to the kill instant cannot depend on it (sensor samples reach the dynamics only
       // through the controller's commands at later instants).
       if (r.sim_utime > killed_at_us_ - kKillSlackUs) continue;
