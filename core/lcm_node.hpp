@@ -274,8 +274,9 @@ class LcmNode {
   void requestResend(const std::string& channel, std::int64_t first_seq, std::int64_t last_seq);
   // Lockstep helper: for every InOrder stream on prefix + channel (each publisher followed), asks
   // for everything from the next seq it is owed (use it when a message due by now has not arrived).
-  // With nothing received yet on an InOrder subscription owed from seq 0, asks for seq 0 onwards.
-  // False if no request was sent.
+  // With nothing received yet on an InOrder subscription owed from seq 0, asks for seq 0 onwards,
+  // at most once per 0.1 s per channel. False if the channel has no InOrder stream to ask for
+  // (true also when a nothing-heard request was held back: the caller need not ask itself).
   bool requestMissing(const std::string& channel);
 
   // Periodic wall-clock timer (CLOCK_MONOTONIC, absolute deadlines, missed ticks skipped).
