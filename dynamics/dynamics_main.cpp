@@ -59,8 +59,6 @@ constexpr double kMaxLagS = 1.0;    // [s] realtime: further behind than this re
 // Logger flow control: the dynamics stays at most this far (sim time) ahead of the logger's
 // LOG_PROGRESS.complete_sim_utime (protocol.md), well inside the 4096-deep resend history.
 constexpr SimMicros kLoggerWindowUs = 2 * kMicrosPerSecond;
-// [-] LOG_PROGRESS reports LCM may queue for the dynamics (only the newest one counts).
-constexpr int kLogProgressQueueCapacity = 16;
 // [s] wall: the window holds from the start of the run (no LOG_PROGRESS yet: nothing is known to
 // be on disk). At its end the dynamics waits this long for the logger's first LOG_PROGRESS; with
 // none it decides no logger runs (processes started by hand with the default scenario) and goes
@@ -108,13 +106,9 @@ class DynamicsProcess {
     node_.subscribe<sim_control_t>(
         kControlChannel,
         [this](const sim_control_t& msg, const RxInfo& info) { onControl(msg, info); });
-    // Only the newest LOG_PROGRESS counts (a maximum), so LCM queues a few. With LcmNode's 1000
-    // it is most of what a stalled dynamics has waiting (the logger sends ~5 per second of sim
-    // time, 500-1300/s of wall time in lockstep); past 2000 waiting packets LCM adds 2000 packet
-    // records for good (24 h soak: [heap] +332 kB in one step, RSS +1.3 %). What is dropped
-    // comes again (the logger repeats its report at every flush).
-    SubscribeOptions progress_options;
-    progress_options.queue_capacity = kLogProgressQueueCapacity;
+    // LOG_PROGRESS keeps LcmNode's default queue: bounded to 16 (soak, 1460ee9) LCM dropped
+    // whatever exceeded it unseen, so a hostile flood on LOG_PROGRESS went partly uncounted
+    // (Faults.HostileInputInLockstep: 472 of 500 decode errors counted, in 1 of 5 runs).
     node_.subscribe<log_progress_t>(
         kLogProgressChannel, [this](const log_progress_t& msg, const RxInfo& info) {
           if (!firstInvalidField(msg).empty() || msg.complete_sim_utime < 0) {
@@ -133,8 +127,7 @@ class DynamicsProcess {
             return;
           }
           log_complete_us_ = std::max(log_complete_us_, msg.complete_sim_utime);
-        },
-        progress_options);
+        });
     node_.setMainOutput(kTruthChannel, mode_ == ClockMode::Realtime
                                            ? static_cast<double>(kMicrosPerSecond) /
                                                  static_cast<double>(params_.truth_period_us)
