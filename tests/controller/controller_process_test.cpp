@@ -81,6 +81,19 @@ TEST(ControllerConfig, BadValuesNameTheKey) {
                ScenarioError);  // 33.3 ms is not a multiple of the 10 ms truth period
 }
 
+// A valid star-tracker sample at 200 ms: identity attitude and mount, typical sigmas.
+star_tracker_t goodStarTracker() {
+  star_tracker_t st{};
+  st.header.sim_utime = 200 * kMs;
+  st.exposure_sim_utime = 200 * kMs;
+  st.q_ib[3] = 1.0;
+  st.q_bs[3] = 1.0;
+  st.sigma_cross_rad = 2.4e-5;
+  st.sigma_roll_rad = 1.9e-4;
+  st.valid = true;
+  return st;
+}
+
 TEST(ControllerMessages, NonFiniteOrMalformedInputsAreRejectedWithAReason) {
   const ControllerConfig c = controllerConfigFromScenario(Scenario::load(""));
   gyro_t g{};
@@ -95,14 +108,7 @@ TEST(ControllerMessages, NonFiniteOrMalformedInputsAreRejectedWithAReason) {
   g.interval_s = 0.0;
   EXPECT_NE(gyroIncrementFromMessage(g, c, increment), "");  // valid sample with no interval
 
-  star_tracker_t st{};
-  st.header.sim_utime = 200 * kMs;
-  st.exposure_sim_utime = 200 * kMs;
-  st.q_ib[3] = 1.0;
-  st.q_bs[3] = 1.0;
-  st.sigma_cross_rad = 2.4e-5;
-  st.sigma_roll_rad = 1.9e-4;
-  st.valid = true;
+  star_tracker_t st = goodStarTracker();
   StarTrackerMeasurement m;
   EXPECT_EQ(starTrackerFromMessage(st, m), "");
   st.q_ib[0] = 0.5;  // not unit norm
@@ -189,14 +195,7 @@ TEST(ControllerMessages, ImplausibleGyroValuesAreRejectedNamingTheField) {
 }
 
 TEST(ControllerMessages, ImplausibleStarTrackerSigmasAreRejectedNamingTheField) {
-  star_tracker_t st{};
-  st.header.sim_utime = 200 * kMs;
-  st.exposure_sim_utime = 200 * kMs;
-  st.q_ib[3] = 1.0;
-  st.q_bs[3] = 1.0;
-  st.sigma_cross_rad = 2.4e-5;
-  st.sigma_roll_rad = 1.9e-4;
-  st.valid = true;
+  star_tracker_t st = goodStarTracker();
   StarTrackerMeasurement m;
   ASSERT_EQ(starTrackerFromMessage(st, m), "");
   st.sigma_cross_rad = 1e-300;  // R = 0: S = P + R singular once P converges
