@@ -13,8 +13,6 @@
 #include <cstring>
 #include <limits>
 #include <map>
-#include <mutex>
-#include <unordered_map>
 
 #include "core/receive_memory.hpp"
 
@@ -48,29 +46,6 @@ std::int64_t saturatingAdd(std::int64_t a, std::int64_t b) {
 constexpr std::int64_t kRestartMaxLeadUs = 10'000'000;  // [us]
 constexpr double kRestartLeadPerWallS = 2.0;             // [s sim / s wall]
 
-// Newest header.sim_utime each node has sequenced on its newest_publisher_only subscriptions,
-// and when (monotonic s). Kept here, keyed by node, so that this check did not change
-// core/lcm_node.hpp (which every target includes) in the middle of a session; it belongs in
-// LcmNode's members when the header changes next.
-struct SimTimeSeen {
-  std::int64_t sim_utime = -1;
-  double wall_s = 0.0;
-};
-std::mutex g_sim_seen_mutex;
-std::unordered_map<const void*, SimTimeSeen> g_sim_seen;
-
-SimTimeSeen simTimeSeen(const void* node) {
-  std::lock_guard<std::mutex> lock(g_sim_seen_mutex);
-  auto found = g_sim_seen.find(node);
-  return found == g_sim_seen.end() ? SimTimeSeen{} : found->second;
-}
-
-void noteSimTimeSeen(const void* node, std::int64_t sim_utime, double now_s) {
-  std::lock_guard<std::mutex> lock(g_sim_seen_mutex);
-  SimTimeSeen& seen = g_sim_seen[node];
-  if (sim_utime > seen.sim_utime) seen = SimTimeSeen{sim_utime, now_s};
-}
-
 // header.sim_utime read off the wire: every attsim message opens with header_t (int64 utime,
 // sim_utime, seq, publisher_id; big-endian) after the 8-byte fingerprint (tests/faults/
 // node_gate_test checks this for every type). False when the datagram is too short.
@@ -84,47 +59,13 @@ bool wireHeaderSimUtime(const lcm::ReceiveBuffer& rbuf, std::int64_t* sim_utime)
   return true;
 }
 
-// True unless sim_utime is too far ahead to be a restart's first message: ahead of the node's own
-// simulation time (setSimUtime: "now" for this process) by more than the fixed lead, and ahead of
-// the newest time it sequenced by more than the lead plus its growth with wall time.
-bool plausibleRestartTime(const void* node, std::int64_t own_sim_utime, std::int64_t sim_utime) {
-  constexpr double kLeadS = static_cast<double>(kRestartMaxLeadUs) * 1e-6;
-  const auto leadS = [sim_utime](std::int64_t from) {
-    return (static_cast<double>(sim_utime) - static_cast<double>(from)) * 1e-6;
-  };
-  if (leadS(own_sim_utime) <= kLeadS) return true;
-  const SimTimeSeen seen = simTimeSeen(node);
-  if (seen.sim_utime < 0) return true;  // nothing sequenced yet: nothing to compare with
-  return leadS(seen.sim_utime) <=
-         kLeadS + kRestartLeadPerWallS * std::max(0.0, monotonicNow() - seen.wall_s);
-}
-
 // requestMissing on a channel where nothing has been heard yet (a lockstep consumer owed from seq
 // 0 waiting for its first input): the publisher has most likely not started, so asking every few
 // ms is noise. The controller did so for the ~1 s between its start and the dynamics' (attsim run
 // starts the dynamics last): 270 of a 120 s lockstep run's 434 RESEND requests, each multicast to
 // every process (issue 9). At most one such request per channel per this period; a lost first
-// message then costs at most this much once. Kept here, keyed by node, like g_sim_seen above.
+// message then costs at most this much once.
 constexpr double kNothingHeardRequestS = 0.1;  // [s] wall time
-std::mutex g_nothing_heard_mutex;
-std::map<std::pair<const void*, std::string>, double> g_nothing_heard_request_s;
-
-// True (and noted) when node may send its "from seq 0" request on full_channel now.
-bool nothingHeardRequestDue(const void* node, const std::string& full_channel, double now_s) {
-  std::lock_guard<std::mutex> lock(g_nothing_heard_mutex);
-  auto [it, inserted] = g_nothing_heard_request_s.try_emplace({node, full_channel}, now_s);
-  if (inserted) return true;
-  if (now_s - it->second < kNothingHeardRequestS) return false;
-  it->second = now_s;
-  return true;
-}
-
-void forgetNothingHeardRequests(const void* node) {
-  std::lock_guard<std::mutex> lock(g_nothing_heard_mutex);
-  for (auto it = g_nothing_heard_request_s.begin(); it != g_nothing_heard_request_s.end();) {
-    it = it->first.first == node ? g_nothing_heard_request_s.erase(it) : std::next(it);
-  }
-}
 
 // Process-wide: SIGINT/SIGTERM set the flag and write a byte to the pipe, which every node's
 // ppoll also watches. (The signal may land on LCM's receive thread, so a flag alone would only
@@ -229,11 +170,6 @@ LcmNode::LcmNode(NodeConfig config)
 }
 
 LcmNode::~LcmNode() {
-  {
-    std::lock_guard<std::mutex> lock(g_sim_seen_mutex);
-    g_sim_seen.erase(this);
-  }
-  forgetNothingHeardRequests(this);
   for (int& fd : wake_pipe_) {
     if (fd >= 0) close(fd);
     fd = -1;
@@ -301,13 +237,13 @@ void LcmNode::handleDatagram(detail::SubscriptionBase& subscription, const lcm::
     }
     if (info.publisher_id > current_id) {
       std::int64_t sim_utime = 0;
-      if (wireHeaderSimUtime(rbuf, &sim_utime) && !plausibleRestartTime(this, sim_utime_, sim_utime)) {
+      if (wireHeaderSimUtime(rbuf, &sim_utime) && !plausibleRestartTime(sim_utime)) {
         countRejected(channel,
                       fmt::format("publisher_id {} would replace publisher_id {} (a restart), but "
                                   "its header.sim_utime {} is far ahead of every simulation time "
                                   "seen (newest {}): not a restart, not sequenced",
                                   info.publisher_id, current_id, sim_utime,
-                                  std::max(simTimeSeen(this).sim_utime, sim_utime_)));
+                                  std::max(sim_time_seen_.sim_utime, sim_utime_)));
         return;
       }
       auto old = streams.find({channel, current_id});
@@ -356,7 +292,9 @@ void LcmNode::handleDatagram(detail::SubscriptionBase& subscription, const lcm::
   }
   if (options.newest_publisher_only && pending.invalid_content.empty()) {
     std::int64_t sim_utime = 0;
-    if (wireHeaderSimUtime(rbuf, &sim_utime)) noteSimTimeSeen(this, sim_utime, monotonicNow());
+    if (wireHeaderSimUtime(rbuf, &sim_utime) && sim_utime > sim_time_seen_.sim_utime) {
+      sim_time_seen_ = SimTimeSeen{sim_utime, monotonicNow()};
+    }
   }
   if (options.delivery == Delivery::Latest) {
     stream.next_seq = info.seq + 1;
@@ -376,6 +314,20 @@ void LcmNode::handleDatagram(detail::SubscriptionBase& subscription, const lcm::
     }
   }
   updateGap(subscription, stream, monotonicNow());
+}
+
+// True unless sim_utime is too far ahead to be a restart's first message: ahead of the node's own
+// simulation time (setSimUtime: "now" for this process) by more than the fixed lead, and ahead of
+// the newest time it sequenced by more than the lead plus its growth with wall time.
+bool LcmNode::plausibleRestartTime(std::int64_t sim_utime) const {
+  constexpr double kLeadS = static_cast<double>(kRestartMaxLeadUs) * 1e-6;
+  const auto leadS = [sim_utime](std::int64_t from) {
+    return (static_cast<double>(sim_utime) - static_cast<double>(from)) * 1e-6;
+  };
+  if (leadS(sim_utime_) <= kLeadS) return true;
+  if (sim_time_seen_.sim_utime < 0) return true;  // nothing sequenced yet: nothing to compare with
+  return leadS(sim_time_seen_.sim_utime) <=
+         kLeadS + kRestartLeadPerWallS * std::max(0.0, monotonicNow() - sim_time_seen_.wall_s);
 }
 
 void LcmNode::deliver(detail::Pending& pending) {
@@ -487,7 +439,12 @@ bool LcmNode::requestMissing(const std::string& channel) {
   // most once per kNothingHeardRequestS; true also when this call was held back, so that the
   // caller does not fall back to a request of its own (requestResend(channel, 0, -1)).
   if (!sent && owed_from_start) {
-    if (nothingHeardRequestDue(this, full, monotonicNow())) sendResendRequest(full, 0, -1);
+    const double now_s = monotonicNow();
+    auto [last_request, first_request] = nothing_heard_request_s_.try_emplace(full, now_s);
+    if (first_request || now_s - last_request->second >= kNothingHeardRequestS) {
+      last_request->second = now_s;
+      sendResendRequest(full, 0, -1);
+    }
     sent = true;
   }
   return sent;

@@ -331,6 +331,12 @@ class LcmNode {
     double last_s = -1e300;
     std::int64_t suppressed = 0;
   };
+  // Newest header.sim_utime sequenced on the newest_publisher_only subscriptions, and when: what
+  // a restart's first message is checked against (plausibleRestartTime, issue 10).
+  struct SimTimeSeen {
+    std::int64_t sim_utime = -1;  // [us] simulation time; -1: nothing sequenced yet
+    double wall_s = 0.0;          // [s] monotonic, when it was sequenced
+  };
 
   template <class Msg>
   std::int64_t publishTyped(const std::string& full_channel, const Msg& msg, bool internal) {
@@ -363,6 +369,9 @@ class LcmNode {
   void drainHeld(detail::SubscriptionBase& subscription, detail::StreamState& stream);
   void updateGap(const detail::SubscriptionBase& subscription, detail::StreamState& stream,
                  double now_s);
+  // False when a new publisher_id's first message (header.sim_utime) is too far ahead to be a
+  // restart: a forged or corrupt datagram.
+  bool plausibleRestartTime(std::int64_t sim_utime) const;
   void giveUpGap(detail::SubscriptionBase& subscription, const std::string& channel,
                  detail::StreamState& stream, const char* why);
   void serviceGaps(double now_s);
@@ -391,6 +400,10 @@ class LcmNode {
   std::map<TimerId, Timer> timers_;
   TimerId next_timer_id_ = 1;
   std::map<std::string, RateLimit> rate_limits_;
+  SimTimeSeen sim_time_seen_;
+  // [s] monotonic time of requestMissing's last "from seq 0" request, by full channel, for the
+  // channels nothing has been heard on (at most one per 0.1 s each).
+  std::map<std::string, double> nothing_heard_request_s_;
 
   NodeCounters counters_;
   std::int8_t state_ = heartbeat_t::STATE_STARTING;
