@@ -42,8 +42,11 @@ target_include_directories(attsim_fuzz_code PUBLIC ${S})
 target_include_directories(attsim_fuzz_code SYSTEM PUBLIC ${ATTSIM_MAIN_BINARY_DIR}/lcmtypes/cpp)
 target_link_libraries(attsim_fuzz_code PUBLIC Eigen3::Eigen yaml-cpp PkgConfig::LCM)
 # -fno-strict-aliasing: LCM 1.3.1 decodes doubles through int64_t* (see lcmtypes/CMakeLists.txt).
+# -O1 -gline-tables-only (after the build type's -O2 -g, so they win): OSS-Fuzz's flags; symbolised
+# stacks, and the build takes a quarter less CPU (152 vs 206 s measured) inside the CI's budget.
 target_compile_options(attsim_fuzz_code PUBLIC -fsanitize=fuzzer-no-link ${sanitizers}
-                                               -fno-strict-aliasing -Wall -Wextra -Werror)
+                                               -fno-strict-aliasing -Wall -Wextra -Werror
+                                               -O1 -gline-tables-only)
 target_compile_definitions(attsim_fuzz_code PUBLIC ATTSIM_VERSION="fuzz")
 
 foreach(target fuzz_decode fuzz_handlers fuzz_scenario)
