@@ -36,14 +36,6 @@ Quaternion Quaternion::inverse() const { return conjugate() * (1.0 / squaredNorm
 
 Quaternion Quaternion::canonical() const { return scalar() < 0.0 ? -*this : *this; }
 
-Quaternion Quaternion::operator*(const Quaternion& q) const {
-  const Vec3 p_vec = vec();
-  const Vec3 q_vec = q.vec();
-  const double p4 = scalar();
-  const double q4 = q.scalar();
-  return {p4 * q_vec + q4 * p_vec + p_vec.cross(q_vec), p4 * q4 - p_vec.dot(q_vec)};  // seed eq 8
-}
-
 Vec3 Quaternion::rotate(const Vec3& v) const { return ((*this) * pure(v) * inverse()).vec(); }
 
 Mat3 Quaternion::toRotationMatrix() const {
@@ -78,13 +70,6 @@ Mat3 skew(const Vec3& v) {
   return m;
 }
 
-Vec3 rotateVectorEq9(const Quaternion& q, const Vec3& v) {
-  const Vec3 rho = q.vec();
-  const double q4 = q.scalar();
-  const Vec3 u = q4 * v + rho.cross(v);
-  return rho.dot(v) * rho + q4 * u - u.cross(rho);  // seed eq 9
-}
-
 Vec3 rotateAxisAngle(const Vec3& axis, double angle_rad, const Vec3& v) {
   const Vec3 e = axis.normalized();
   const Mat3 eet = e * e.transpose();
@@ -117,10 +102,6 @@ Vec3 rotateSu2(const Quaternion& q, const Vec3& v) {
 }
 
 std::complex<double> su2Determinant(const Quaternion& q) { return su2Matrix(q).determinant(); }
-
-Quaternion quatRateFromBodyRate(const Quaternion& q, const Vec3& omega_b) {
-  return (q * Quaternion::pure(omega_b)) * 0.5;
-}
 
 Quaternion quatRateFromInertialRate(const Quaternion& q, const Vec3& omega_i) {
   return (Quaternion::pure(omega_i) * q) * 0.5;  // seed eq 32

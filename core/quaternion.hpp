@@ -62,8 +62,15 @@ class Quaternion {
   // seed eq 7: the representative of {q, -q} with q4 >= 0.
   Quaternion canonical() const;
 
-  // seed eq 8: p ⊗ q = [p4 q + q4 p + p × q ; p4 q4 - p · q].
-  Quaternion operator*(const Quaternion& q) const;
+  // seed eq 8: p ⊗ q = [p4 q + q4 p + p × q ; p4 q4 - p · q]. Inline: the truth model's RK4
+  // evaluates it four times per step (q̇), the MEKF per gyro sample.
+  Quaternion operator*(const Quaternion& q) const {
+    const Vec3 p_vec = vec();
+    const Vec3 q_vec = q.vec();
+    const double p4 = scalar();
+    const double q4 = q.scalar();
+    return {p4 * q_vec + q4 * p_vec + p_vec.cross(q_vec), p4 * q4 - p_vec.dot(q_vec)};  // seed eq 8
+  }
   Quaternion operator*(double s) const { return Quaternion(coeffs_ * s); }
   Quaternion operator+(const Quaternion& q) const { return Quaternion(coeffs_ + q.coeffs_); }
   Quaternion operator-(const Quaternion& q) const { return Quaternion(coeffs_ - q.coeffs_); }
@@ -87,8 +94,13 @@ inline Quaternion operator*(double s, const Quaternion& q) { return q * s; }
 Mat3 skew(const Vec3& v);
 
 // ---- Independent forms of the same rotation (tests demand agreement to 1e-12) ----
-// seed eq 9: v_new = (ρ·v)ρ + q4(q4 v + ρ×v) − (q4 v + ρ×v)×ρ.
-Vec3 rotateVectorEq9(const Quaternion& q, const Vec3& v);
+// seed eq 9: v_new = (ρ·v)ρ + q4(q4 v + ρ×v) − (q4 v + ρ×v)×ρ. Inline (gravity gradient, 4 per step).
+inline Vec3 rotateVectorEq9(const Quaternion& q, const Vec3& v) {
+  const Vec3 rho = q.vec();
+  const double q4 = q.scalar();
+  const Vec3 u = q4 * v + rho.cross(v);
+  return rho.dot(v) * rho + q4 * u - u.cross(rho);  // seed eq 9
+}
 // seed eq 14 (Rodrigues): v_new = e eᵀv + (e×v) sinθ + (I − e eᵀ) v cosθ, e a unit vector.
 Vec3 rotateAxisAngle(const Vec3& axis, double angle_rad, const Vec3& v);
 // seed eq 22/24: the SU(2) matrix Q of a quaternion; eq 25: its Hermitian transpose.
@@ -103,8 +115,10 @@ Vec3 rotateSu2(const Quaternion& q, const Vec3& v);
 std::complex<double> su2Determinant(const Quaternion& q);
 
 // ---- Kinematics (DESIGN.md §2) ----
-// q̇ = ½ q ⊗ [ω_b; 0]: body-frame rate, as a gyro measures it.
-Quaternion quatRateFromBodyRate(const Quaternion& q, const Vec3& omega_b);
+// q̇ = ½ q ⊗ [ω_b; 0]: body-frame rate, as a gyro measures it. Inline (4 per RK4 step).
+inline Quaternion quatRateFromBodyRate(const Quaternion& q, const Vec3& omega_b) {
+  return (q * Quaternion::pure(omega_b)) * 0.5;
+}
 // seed eq 32, valid for the inertial-frame rate: q̇ = ½ [ω_i; 0] ⊗ q.
 Quaternion quatRateFromInertialRate(const Quaternion& q, const Vec3& omega_i);
 // q̈ = ½ q ⊗ [α_b; −½|ω|²].

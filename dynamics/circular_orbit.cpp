@@ -67,13 +67,4 @@ Vec3 gravityGradientTorque_b(double mu, const Vec3& r_i, const Quaternion& q_ib,
   return gravityGradientTorqueFromNadir_b(3.0 * mu / (r * r * r), -r_i / r, q_ib, inertia_b);
 }
 
-Vec3 gravityGradientTorqueFromNadir_b(double coefficient, const Vec3& nadir_i,
-                                      const Quaternion& q_ib, const Mat3& inertia_b) {
-  // n_b = R_ibᵀ n_i = R(q*) n_i. Seed eq 9 is homogeneous of degree 2 in q, so for a non-unit q it
-  // gives |q|² R(q/|q|) v: dividing by |q|² keeps the torque independent of the stage
-  // quaternion's norm, as the rotation matrix divided by |q|² did (and needs no 3x3 matrix).
-  const Vec3 nadir_b = rotateVectorEq9(q_ib.conjugate(), nadir_i) / q_ib.squaredNorm();
-  return coefficient * nadir_b.cross(inertia_b * nadir_b);
-}
-
 }  // namespace attsim::dynamics

@@ -84,7 +84,14 @@ Vec3 gravityGradientTorque_b(double mu, const Vec3& r_i, const Quaternion& q_ib,
 // The same torque from the coefficient 3 μ / r³ [1/s^2] and the unit nadir direction nadir_i
 // (inertial): what the truth model evaluates four times per RK4 step. q_ib need not be unit: the
 // nadir is rotated by seed eq 9 with q* and divided by |q|², i.e. by the rotation of q / |q|.
-Vec3 gravityGradientTorqueFromNadir_b(double coefficient, const Vec3& nadir_i,
-                                      const Quaternion& q_ib, const Mat3& inertia_b);
+// Inline: the RK4 step evaluates it four times.
+inline Vec3 gravityGradientTorqueFromNadir_b(double coefficient, const Vec3& nadir_i,
+                                             const Quaternion& q_ib, const Mat3& inertia_b) {
+  // n_b = R_ibᵀ n_i = R(q*) n_i. Seed eq 9 is homogeneous of degree 2 in q, so for a non-unit q it
+  // gives |q|² R(q/|q|) v: dividing by |q|² keeps the torque independent of the stage
+  // quaternion's norm, as the rotation matrix divided by |q|² did (and needs no 3x3 matrix).
+  const Vec3 nadir_b = rotateVectorEq9(q_ib.conjugate(), nadir_i) / q_ib.squaredNorm();
+  return coefficient * nadir_b.cross(inertia_b * nadir_b);
+}
 
 }  // namespace attsim::dynamics
