@@ -94,8 +94,52 @@ class StructureChecker {
   std::string problem_;
 };
 
+// The same checks as StructureChecker, without any text: a message that passes (every message of
+// a healthy run) costs no string work. StructureChecker runs only to name what failed.
+class StructureTest {
+ public:
+  explicit StructureTest(unsigned aspects) : aspects_(aspects) {}
+
+  void beginStruct(const char*) {}
+  void endStruct() {}
+  template <class Integer>
+  void value(const char*, const Integer&) {}
+  void value(const char*, const double& x) {
+    if ((aspects_ & kFinite) && !std::isfinite(x)) ok_ = false;
+  }
+  void value(const char*, const std::string& text) {
+    if ((aspects_ & kStrings) && (text.find('\0') != std::string::npos || !isValidUtf8(text)))
+      ok_ = false;
+  }
+  void array(const char*, const double* x, int n) {
+    if (!(aspects_ & kFinite)) return;
+    for (int i = 0; i < n; ++i) {
+      if (!std::isfinite(x[i])) ok_ = false;
+    }
+  }
+  void vector(const char*, const std::vector<double>& x, const char*, int declared_length) {
+    if ((aspects_ & kSizes) &&
+        (declared_length < 0 || x.size() != static_cast<std::size_t>(declared_length))) {
+      ok_ = false;
+      return;
+    }
+    const std::size_t n =
+        std::min(x.size(), static_cast<std::size_t>(std::max(declared_length, 0)));
+    array(nullptr, x.data(), static_cast<int>(n));
+  }
+
+  bool ok() const { return ok_; }
+
+ private:
+  unsigned aspects_;
+  bool ok_ = true;
+};
+
 template <class T>
 std::string structureProblem(const T& msg, unsigned aspects) {
+  StructureTest test(aspects);
+  visitFields(msg, test);
+  if (test.ok()) return {};
   StructureChecker checker(aspects);
   visitFields(msg, checker);
   return checker.problem();
@@ -125,6 +169,11 @@ std::string nonNegativeProblem(const std::string& name, std::int64_t x) {
   return x >= 0 ? std::string() : name + ": " + std::to_string(x) + " < 0";
 }
 
+// The same with the name prefix + name, built only when there is a problem.
+std::string nonNegativeProblem(const char* prefix, const char* name, std::int64_t x) {
+  return x >= 0 ? std::string() : nonNegativeProblem(std::string(prefix) + name, x);
+}
+
 std::string nonNegativeArrayProblem(const char* name, const double* x, int n) {
   for (int i = 0; i < n; ++i) {
     std::string problem =
@@ -148,10 +197,11 @@ std::string firstOf(std::initializer_list<std::string> problems) {
   return {};
 }
 
-std::string headerProblem(const header_t& h, const std::string& prefix = "header.") {
-  return firstOf({nonNegativeProblem(prefix + "utime", h.utime),
-                  nonNegativeProblem(prefix + "sim_utime", h.sim_utime),
-                  nonNegativeProblem(prefix + "seq", h.seq)});
+std::string headerProblem(const header_t& h, const char* prefix = "header.") {
+  if (h.utime >= 0 && h.sim_utime >= 0 && h.seq >= 0) return {};  // no text unless needed
+  return firstOf({nonNegativeProblem(prefix, "utime", h.utime),
+                  nonNegativeProblem(prefix, "sim_utime", h.sim_utime),
+                  nonNegativeProblem(prefix, "seq", h.seq)});
 }
 
 std::string contractProblem(const header_t& m) {
@@ -164,9 +214,11 @@ std::string contractProblem(const header_t& m) {
 constexpr double kMaxPlausibleBodyRateRadS = 1000.0;
 
 std::string contractProblem(const attitude_truth_t& m) {
-  std::string problem =
-      firstOf({headerProblem(m.header), unitQuaternionProblem("q_ib", m.q_ib, true),
-               nonNegativeProblem("kinetic_energy", m.kinetic_energy)});
+  // Checked one after the other (no text built for a good message: one per truth instant).
+  std::string problem = headerProblem(m.header);
+  if (problem.empty()) problem = unitQuaternionProblem("q_ib", m.q_ib, true);
+  if (problem.empty() && !(m.kinetic_energy >= 0.0))
+    problem = nonNegativeProblem("kinetic_energy", m.kinetic_energy);
   if (!problem.empty()) return problem;
   // theta_b is the running integral of omega_b from 0 at t = 0 (DESIGN.md), so the same rate
   // bound holds for it over the elapsed time (at least 1 s, for the rounding at t ~ 0).
