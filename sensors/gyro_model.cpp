@@ -132,18 +132,34 @@ void GyroModel::initialize(const Vec3& theta_b) {
   reference_valid_ = theta_b.allFinite();
 }
 
+const GyroModel::IntervalConstants& GyroModel::intervalConstants(double dt_s) {
+  if (dt_s == interval_.dt_s) return interval_;
+  const double sigma_v = params_.arw, sigma_u = params_.rrw;
+  IntervalConstants c;
+  c.dt_s = dt_s;
+  // Per-interval noise scales (Farrenkopf): the white angle noise over dt and the
+  // part of the bias walk's integral not captured by the trapezoid, variance sigma_u^2 dt^3 / 12.
+  c.angle_noise_sigma =
+      std::sqrt(sigma_v * sigma_v * dt_s + sigma_u * sigma_u * dt_s * dt_s * dt_s / 12.0);
+  c.walk_step_sigma = sigma_u * std::sqrt(dt_s);
+  const MarkovStep markov =
+      markovStep(params_.bias_instability, params_.bias_correlation_time, dt_s);
+  c.decay = markov.decay;
+  c.mean_integral = markov.mean_integral;
+  c.l11 = markov.l11;
+  c.l21 = markov.l21;
+  c.l22 = markov.l22;
+  interval_ = c;
+  return interval_;
+}
+
 GyroSample GyroModel::sample(const Vec3& theta_b_now, double dt_s) {
   if (!(dt_s > 0.0) || !std::isfinite(dt_s)) {
     throw std::invalid_argument("gyro: sample interval must be finite and > 0");
   }
-  const double sigma_v = params_.arw, sigma_u = params_.rrw;
-  // Per-interval noise scales (Farrenkopf): the white angle noise over dt and the
-  // part of the bias walk's integral not captured by the trapezoid, variance sigma_u^2 dt^3 / 12.
-  const double angle_noise_sigma =
-      std::sqrt(sigma_v * sigma_v * dt_s + sigma_u * sigma_u * dt_s * dt_s * dt_s / 12.0);
-  const double walk_step_sigma = sigma_u * std::sqrt(dt_s);
-  const MarkovStep markov =
-      markovStep(params_.bias_instability, params_.bias_correlation_time, dt_s);
+  const IntervalConstants& markov = intervalConstants(dt_s);
+  const double angle_noise_sigma = markov.angle_noise_sigma;
+  const double walk_step_sigma = markov.walk_step_sigma;
 
   Vec3 bias_angle_b, noise_angle_b;
   for (int i = 0; i < 3; ++i) {

@@ -116,7 +116,20 @@ class GyroModel {
   const GyroParams& params() const { return params_; }
 
  private:
+  // Per-interval noise scales and Gauss-Markov moments: a pure function of dt_s (and params_),
+  // recomputed only when dt_s changes (they cost two exp, two expm1 and three sqrt).
+  struct IntervalConstants {
+    double dt_s = 0.0;  // [s] the interval they are for; 0: not computed yet
+    double angle_noise_sigma = 0.0;  // [rad] sqrt(σ_v² dt + σ_u² dt³ / 12)
+    double walk_step_sigma = 0.0;    // [rad/s] σ_u sqrt(dt)
+    double decay = 1.0;              // [-] e^{-dt/τ}
+    double mean_integral = 0.0;      // [s] τ (1 - e^{-dt/τ})
+    double l11 = 0.0, l21 = 0.0, l22 = 0.0;  // Cholesky factor of the (n_b, n_I) covariance
+  };
+  const IntervalConstants& intervalConstants(double dt_s);
+
   GyroParams params_;
+  IntervalConstants interval_;
   Mat3 sensor_matrix_;
   Random random_;
   GyroState state_;
