@@ -106,8 +106,17 @@ void Mekf::propagateState(FilterState& state, const Vec3& delta_theta_b, double 
   const Mat6 phi = transitionMatrix(delta_theta_hat_b, dt_s);
   // q̂ ← q̂ ⊗ exp(Δθ̂): exact for a constant rate over the sample (DESIGN.md §2 kinematics).
   state.q_ib = (state.q_ib * Quaternion::fromRotationVector(delta_theta_hat_b)).normalized();
-  state.covariance = phi * state.covariance * phi.transpose() +
-                     processNoise(dt_s, params_.gyro_arw, params_.gyro_rrw);
+  // Φ P Φᵀ by blocks, Φ = [A B; 0 I] (Φ21 = 0, Φ22 = I exactly): with [M1 M2] = the top rows of
+  // Φ P, Φ P Φᵀ = [M1 Aᵀ + M2 Bᵀ, M2; M2ᵀ, P22]. A third of the multiplications of the 6x6 form.
+  const Mat3 a = phi.topLeftCorner<3, 3>();
+  const Mat3 b = phi.topRightCorner<3, 3>();
+  Mat6& p = state.covariance;
+  const Mat3 m1 = a * p.topLeftCorner<3, 3>() + b * p.bottomLeftCorner<3, 3>();
+  const Mat3 m2 = a * p.topRightCorner<3, 3>() + b * p.bottomRightCorner<3, 3>();
+  p.topLeftCorner<3, 3>() = m1 * a.transpose() + m2 * b.transpose();
+  p.topRightCorner<3, 3>() = m2;
+  p.bottomLeftCorner<3, 3>() = m2.transpose();
+  p += processNoise(dt_s, params_.gyro_arw, params_.gyro_rrw);
   symmetrise(state.covariance);
 }
 
