@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "core/channels.hpp"
 #include "core/message_checks.hpp"
 
 namespace attsim {
@@ -634,19 +635,19 @@ std::vector<std::string> LockstepInputQueue::missingBy(SimMicros t_c) const {
   // subscribe the tracker, so owing it would stall the run at the first sample).
   const bool use_truth = config_.estimator == EstimatorKind::kTruth;
   if (first_seen_ < 0) {
-    missing = {"GYRO", use_truth ? "ATT_TRUTH" : "STAR_TRACKER"};
+    missing = {channels::kGyro, use_truth ? channels::kAttTruth : channels::kStarTracker};
     return missing;
   }
   const SimMicros gyro_due = config_.gyro.lastAtOrBefore(t_c);
-  if (gyro_due >= first_seen_ && last_gyro_ < gyro_due) missing.push_back("GYRO");
+  if (gyro_due >= first_seen_ && last_gyro_ < gyro_due) missing.push_back(channels::kGyro);
   // t_c is a truth instant, so the sample exposed at e is published by t_c iff e + latency <= t_c.
   const SimMicros latest_exposure_time = t_c - config_.star_tracker_latency_us;
   if (!use_truth && latest_exposure_time >= 0) {
     const SimMicros star_due = config_.star_tracker.lastAtOrBefore(latest_exposure_time);
     if (star_due + config_.star_tracker_latency_us >= first_seen_ && last_star_ < star_due)
-      missing.push_back("STAR_TRACKER");
+      missing.push_back(channels::kStarTracker);
   }
-  if (use_truth && last_truth_ < t_c) missing.push_back("ATT_TRUTH");
+  if (use_truth && last_truth_ < t_c) missing.push_back(channels::kAttTruth);
   return missing;
 }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "attsim/heartbeat_t.hpp"
+#include "core/channels.hpp"
 #include "core/cli.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
@@ -114,7 +115,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
     return 1;
   }
   LcmNode& node = *node_ptr;
-  node.setMainOutput("ACTUATOR_CMD", 1.0 / config.control.periodSeconds());
+  node.setMainOutput(channels::kActuatorCmd, 1.0 / config.control.periodSeconds());
 
   const std::unique_ptr<ControllerLogic> controller = program.make(config);
   LockstepInputQueue queue(config);
@@ -152,13 +153,13 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
   };
 
   node.subscribe<gyro_t>(
-      "GYRO",
+      channels::kGyro,
       [&](const gyro_t& msg, const RxInfo& info) {
         GyroIncrement sample;
         const std::string why = gyroIncrementFromMessage(msg, config, sample);
         if (!why.empty()) node.countRejected(info.channel, why);
         if (lockstep) {
-          noteHeard("GYRO", msg.header.sim_utime);
+          noteHeard(channels::kGyro, msg.header.sim_utime);
           queue.addGyro(msg.header.sim_utime, sample, why.empty());
         } else if (why.empty()) {
           controller->onGyro(sample);
@@ -168,13 +169,13 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
       input_options);
   if (!use_truth) {
     node.subscribe<star_tracker_t>(
-        "STAR_TRACKER",
+        channels::kStarTracker,
         [&](const star_tracker_t& msg, const RxInfo& info) {
           StarTrackerMeasurement m;
           const std::string why = starTrackerFromMessage(msg, m);
           if (!why.empty()) node.countRejected(info.channel, why);
           if (lockstep) {
-            noteHeard("STAR_TRACKER", msg.header.sim_utime);
+            noteHeard(channels::kStarTracker, msg.header.sim_utime);
             queue.addStarTracker(msg.header.sim_utime, m, why.empty());
           } else if (why.empty()) {
             controller->onStarTracker(m);
@@ -184,14 +185,14 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
         input_options);
   } else {
     node.subscribe<attitude_truth_t>(
-        "ATT_TRUTH",
+        channels::kAttTruth,
         [&](const attitude_truth_t& msg, const RxInfo& info) {
           Quaternion q;
           Vec3 w;
           const std::string why = truthFromMessage(msg, q, w);
           if (!why.empty()) node.countRejected(info.channel, why);
           if (lockstep) {
-            noteHeard("ATT_TRUTH", msg.header.sim_utime);
+            noteHeard(channels::kAttTruth, msg.header.sim_utime);
             queue.addTruth(msg.header.sim_utime, q, w, why.empty());
           } else if (why.empty()) {
             controller->onTruth(msg.header.sim_utime, q, w);
@@ -203,7 +204,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
   SimMicros next_control = -1;       // -1: not started
   SubscribeOptions command_options;  // live commands: any publisher, newest first
   node.subscribe<sim_command_t>(
-      "SIM_COMMAND",
+      channels::kSimCommand,
       [&](const sim_command_t& msg, const RxInfo& info) {
         if (!msg.target.empty() && msg.target != program.name && msg.target != "controller" &&
             msg.target != options.prefix) {
@@ -225,9 +226,9 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
   std::string last_note;
   auto act = [&](SimMicros t_c) {
     const ControlStepOutput out = controller->step(t_c);
-    node.publish("ACTUATOR_CMD", actuatorCommandToMessage(out));
-    node.publish("ATT_ESTIMATE", estimateToMessage(out));
-    node.publish("ATT_REFERENCE", referenceToMessage(out));
+    node.publish(channels::kActuatorCmd, actuatorCommandToMessage(out));
+    node.publish(channels::kAttEstimate, estimateToMessage(out));
+    node.publish(channels::kAttReference, referenceToMessage(out));
     node.setSimUtime(t_c);
     if (out.note != last_note) {
       if (!out.note.empty())
@@ -256,7 +257,8 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
             } else {  // a restart waits until it has heard every input
               const std::string heard = first_heard.empty() ? "" : first_heard.begin()->first;
               std::vector<std::string> unheard;
-              for (const char* channel : {"GYRO", use_truth ? "ATT_TRUTH" : "STAR_TRACKER"})
+              for (const char* channel :
+                   {channels::kGyro, use_truth ? channels::kAttTruth : channels::kStarTracker})
                 if (heard != channel) unheard.push_back(channel);
               if (!wait.waitFor(unheard, next_control)) return 1;
               break;

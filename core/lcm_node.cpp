@@ -14,14 +14,13 @@
 #include <limits>
 #include <map>
 
+#include "core/channels.hpp"
 #include "core/receive_memory.hpp"
 
 namespace attsim {
 namespace {
 
 constexpr const char* kLcmDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";  // LCM 1.3.1 default
-constexpr const char* kResendChannel = "RESEND";
-constexpr const char* kHeartbeatChannel = "HEARTBEAT";
 // Messages handled per spinOnce before timers get their turn, so a flood cannot starve the
 // heartbeat or resend deadlines.
 constexpr int kMaxMessagesPerSpin = 1000;
@@ -159,7 +158,7 @@ LcmNode::LcmNode(NodeConfig config)
   if (config_.install_signal_handlers) installStopSignalHandlers();
   if (config_.serve_resend_requests) {
     lcm::Subscription* sub =
-        lcm_.subscribeFunction(channelName(kResendChannel), &LcmNode::onResendRequest, this);
+        lcm_.subscribeFunction(channelName(channels::kResend), &LcmNode::onResendRequest, this);
     if (sub != nullptr) sub->setQueueCapacity(1000);
   }
   if (config_.heartbeat_period_s > 0.0) {
@@ -458,7 +457,7 @@ void LcmNode::sendResendRequest(const std::string& full_channel, std::int64_t fi
   request.first_seq = first_seq;
   request.last_seq = last_seq;
   request.requester = config_.prefix + config_.process_name;
-  if (publishTyped(channelName(kResendChannel), request, /*internal=*/true) >= 0) {
+  if (publishTyped(channelName(channels::kResend), request, /*internal=*/true) >= 0) {
     ++counters_.resend_requests_sent;
   }
 }
@@ -620,7 +619,7 @@ void LcmNode::publishHeartbeat() {
   heartbeat.seq_gaps = counters_.seq_gaps;
   heartbeat.state = state_;
   heartbeat.note = note_;
-  publishTyped(channelName(kHeartbeatChannel), heartbeat, /*internal=*/true);
+  publishTyped(channelName(channels::kHeartbeat), heartbeat, /*internal=*/true);
 }
 
 void LcmNode::countRejected() {

@@ -32,6 +32,7 @@
 #include "attsim/heartbeat_t.hpp"
 #include "attsim/log_progress_t.hpp"
 #include "attsim/sim_control_t.hpp"
+#include "core/channels.hpp"
 #include "core/cli.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
@@ -45,10 +46,6 @@ namespace attsim::dynamics {
 namespace {
 
 constexpr const char* kProcessName = "attsim-dynamics";
-constexpr const char* kTruthChannel = "ATT_TRUTH";
-constexpr const char* kCommandChannel = "ACTUATOR_CMD";
-constexpr const char* kControlChannel = "SIM_CONTROL";
-constexpr const char* kLogProgressChannel = "LOG_PROGRESS";
 
 constexpr double kFirstRequestAfterS = 0.005;  // [s] wall wait for a due command before asking
 constexpr double kRequestIntervalS = 0.020;    // [s] wall time between re-requests while waiting
@@ -100,17 +97,17 @@ class DynamicsProcess {
                                             1;
     }
     node_.subscribe<actuator_command_t>(
-        kCommandChannel,
+        channels::kActuatorCmd,
         [this](const actuator_command_t& msg, const RxInfo& info) { onCommand(msg, info); },
         command_options);
     node_.subscribe<sim_control_t>(
-        kControlChannel,
+        channels::kSimControl,
         [this](const sim_control_t& msg, const RxInfo& info) { onControl(msg, info); });
     // LOG_PROGRESS keeps LcmNode's default queue: bounded to 16 (soak, 1460ee9) LCM dropped
     // whatever exceeded it unseen, so a hostile flood on LOG_PROGRESS went partly uncounted
     // (Faults.HostileInputInLockstep: 472 of 500 decode errors counted, in 1 of 5 runs).
     node_.subscribe<log_progress_t>(
-        kLogProgressChannel, [this](const log_progress_t& msg, const RxInfo& info) {
+        channels::kLogProgress, [this](const log_progress_t& msg, const RxInfo& info) {
           if (!firstInvalidField(msg).empty() || msg.complete_sim_utime < 0) {
             node_.countRejected(info.channel, "invalid LOG_PROGRESS");
             return;
@@ -128,10 +125,10 @@ class DynamicsProcess {
           }
           log_complete_us_ = std::max(log_complete_us_, msg.complete_sim_utime);
         });
-    node_.setMainOutput(kTruthChannel, mode_ == ClockMode::Realtime
-                                           ? static_cast<double>(kMicrosPerSecond) /
-                                                 static_cast<double>(params_.truth_period_us)
-                                           : 0.0);
+    node_.setMainOutput(channels::kAttTruth, mode_ == ClockMode::Realtime
+                                                 ? static_cast<double>(kMicrosPerSecond) /
+                                                       static_cast<double>(params_.truth_period_us)
+                                                 : 0.0);
   }
 
   ~DynamicsProcess() { finishCheckpointWrite(); }
@@ -372,7 +369,8 @@ class DynamicsProcess {
       if (request && now_s >= next_request_s) {
         // The last message of a stream being lost shows no gap: ask for anything after what we
         // have; before any command was seen there is no stream yet, so ask from the start.
-        if (!node_.requestMissing(kCommandChannel)) node_.requestResend(kCommandChannel, 0, -1);
+        if (!node_.requestMissing(channels::kActuatorCmd))
+          node_.requestResend(channels::kActuatorCmd, 0, -1);
         next_request_s = now_s + kRequestIntervalS;
       }
       if (now_s >= next_warn_s) {
@@ -434,7 +432,7 @@ class DynamicsProcess {
                     problem);
       return;
     }
-    node_.publish(kTruthChannel, msg);
+    node_.publish(channels::kAttTruth, msg);
     node_.setSimUtime(msg.header.sim_utime);
     last_truth_us_ = msg.header.sim_utime;
     ++truth_published_;

@@ -14,6 +14,7 @@
 
 #include "attsim/log_progress_t.hpp"
 #include "attsim/scenario_t.hpp"
+#include "core/channels.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
 #include "core/message_checks.hpp"
@@ -29,9 +30,6 @@ namespace {
 constexpr double kQuietTailRequestS = 0.25;
 
 using attsim::logger::SequenceTracker;
-
-constexpr const char* kScenarioChannel = "ATTSIM_SCENARIO";
-constexpr const char* kProgressChannel = "LOG_PROGRESS";
 
 struct LoggerOptions {
   std::string channels = ".*";       // LCM regex, after the prefix
@@ -89,7 +87,7 @@ class Recorder {
     if (!attsim::encodeChecked(event, bytes, &why)) {
       throw std::runtime_error("cannot encode the scenario event: " + why);
     }
-    writer_.write(node_.channelName(kScenarioChannel), bytes.data(),
+    writer_.write(node_.channelName(attsim::channels::kScenario), bytes.data(),
                   static_cast<std::int64_t>(bytes.size()), event.header.utime);
     writer_.flush();
   }
@@ -122,7 +120,7 @@ class Recorder {
       progress.complete_sim_utime = complete;
       progress.events_written = writer_.eventsWritten();
       progress.bytes_written = writer_.bytesWritten();
-      node_.publish(kProgressChannel, progress);
+      node_.publish(attsim::channels::kLogProgress, progress);
       last_reported_complete_ = complete;
       node_.setSimUtime(complete);
     }
@@ -140,8 +138,7 @@ class Recorder {
       // channel's owner for what its resend history still holds (from seq 0: it sends what it
       // has); the first seq heard starts each stream, the rest is the hole log info reports.
       if (now_s >= restart_request_s_) {
-        for (const char* channel : {"ATT_TRUTH", "GYRO", "STAR_TRACKER", "ACTUATOR_CMD",
-                                    "ATT_ESTIMATE", "ATT_REFERENCE"}) {
+        for (const char* channel : attsim::channels::kScheduled) {
           node_.requestResend(channel, 0, -1);
           ++resend_requests_;
         }

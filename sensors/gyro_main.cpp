@@ -23,6 +23,7 @@
 #include "attsim/attitude_truth_t.hpp"
 #include "attsim/gyro_t.hpp"
 #include "attsim/heartbeat_t.hpp"
+#include "core/channels.hpp"
 #include "core/cli.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
@@ -36,7 +37,6 @@ namespace attsim {
 namespace {
 
 constexpr const char* kProcess = "attsim-gyro";
-constexpr const char* kGyroChannel = "GYRO";
 
 struct Config {
   GyroParams gyro;
@@ -90,11 +90,11 @@ int run(const NodeOptions& options) {
   // Lockstep payloads are deterministic, header.publisher_id included (protocol.md).
   if (lockstep) node_config.publisher_id = options.instance;
   LcmNode node(node_config);
-  node.setMainOutput(kGyroChannel, config.gyro.rate_hz);
+  node.setMainOutput(channels::kGyro, config.gyro.rate_hz);
 
   GyroSampler sampler(config.gyro, config.seed, config.truth);
   auto publishAll = [&](const std::vector<gyro_t>& samples) {
-    for (const gyro_t& sample : samples) node.publish(kGyroChannel, sample);
+    for (const gyro_t& sample : samples) node.publish(channels::kGyro, sample);
   };
   SensorCallbacks callbacks;
   callbacks.on_truth = [&](SimMicros t, const attitude_truth_t* truth) {
@@ -106,7 +106,8 @@ int run(const NodeOptions& options) {
 
   spdlog::info("{} Hz, truth {} Hz, {} clock, seed {}", config.gyro.rate_hz,
                1.0 / config.truth.periodSeconds(), toString(config.clock), config.seed);
-  runSensorProcess(node, SensorProcessConfig{kGyroChannel, config.truth, config.clock}, callbacks);
+  runSensorProcess(node, SensorProcessConfig{channels::kGyro, config.truth, config.clock},
+                   callbacks);
   return 0;
 }
 

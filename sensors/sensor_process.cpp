@@ -7,12 +7,12 @@
 #include <vector>
 
 #include "attsim/heartbeat_t.hpp"
+#include "core/channels.hpp"
 #include "sensors/sensor_messages.hpp"
 
 namespace attsim {
 namespace {
 
-constexpr const char* kTruthChannel = "ATT_TRUTH";
 // [-] realtime: truth is stale after this many truth periods of wall time without one (protocol).
 constexpr double kStaleTruthPeriods = 3.0;
 // [s] lockstep: silence on ATT_TRUTH after which the last message may have been lost, so we ask
@@ -97,7 +97,7 @@ void runSensorProcess(LcmNode& node, const SensorProcessConfig& config,
   if (lockstep) subscribe.resend_max_attempts = std::numeric_limits<int>::max();
   subscribe.newest_publisher_only = true;  // a restarted dynamics replaces the old stream
   node.subscribe<attitude_truth_t>(
-      kTruthChannel,
+      channels::kAttTruth,
       [&](const attitude_truth_t& truth, const RxInfo& info) {
         const SimMicros t = truth.header.sim_utime;
         if (have_truth && t > last_truth_sim) {
@@ -142,7 +142,8 @@ void runSensorProcess(LcmNode& node, const SensorProcessConfig& config,
       const double now_s = monotonicNow();
       if (lockstep && now_s >= next_no_truth_request_s) {
         // No stream known yet (nothing received, or not owed from 0): ask for all it holds.
-        if (!node.requestMissing(kTruthChannel)) node.requestResend(kTruthChannel, 0, -1);
+        if (!node.requestMissing(channels::kAttTruth))
+          node.requestResend(channels::kAttTruth, 0, -1);
         next_no_truth_request_s = now_s + kNoTruthRequestS;
       }
       return;
@@ -172,7 +173,7 @@ void runSensorProcess(LcmNode& node, const SensorProcessConfig& config,
     if (lockstep) {
       const double retry_s = silence_s > kStalledAfterS ? kResendIdleS : kResendRetryS;
       if (silence_s > kResendAfterS && now_s - last_request_s >= retry_s) {
-        node.requestMissing(kTruthChannel);
+        node.requestMissing(channels::kAttTruth);
         last_request_s = now_s;
       }
       if (silence_s > kStalledAfterS && !stalled) {

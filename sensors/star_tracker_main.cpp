@@ -26,6 +26,7 @@
 #include "attsim/attitude_truth_t.hpp"
 #include "attsim/heartbeat_t.hpp"
 #include "attsim/star_tracker_t.hpp"
+#include "core/channels.hpp"
 #include "core/cli.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
@@ -39,7 +40,6 @@ namespace attsim {
 namespace {
 
 constexpr const char* kProcess = "attsim-star-tracker";
-constexpr const char* kTrackerChannel = "STAR_TRACKER";
 
 struct Config {
   StarTrackerParams tracker;
@@ -99,11 +99,11 @@ int run(const NodeOptions& options) {
   // Lockstep payloads are deterministic, header.publisher_id included (protocol.md).
   if (lockstep) node_config.publisher_id = options.instance;
   LcmNode node(node_config);
-  node.setMainOutput(kTrackerChannel, config.tracker.rate_hz);
+  node.setMainOutput(channels::kStarTracker, config.tracker.rate_hz);
 
   StarTrackerSampler sampler(config.tracker, config.seed, config.truth, config.sun_direction_i);
   auto publishAll = [&](const std::vector<star_tracker_t>& samples) {
-    for (const star_tracker_t& sample : samples) node.publish(kTrackerChannel, sample);
+    for (const star_tracker_t& sample : samples) node.publish(channels::kStarTracker, sample);
   };
   SensorCallbacks callbacks;
   callbacks.on_truth = [&](SimMicros t, const attitude_truth_t* truth) {
@@ -114,7 +114,7 @@ int run(const NodeOptions& options) {
   spdlog::info("{} Hz, latency {} us, truth {} Hz, {} clock, seed {}", config.tracker.rate_hz,
                config.tracker.latencyUtime(), 1.0 / config.truth.periodSeconds(),
                toString(config.clock), config.seed);
-  runSensorProcess(node, SensorProcessConfig{kTrackerChannel, config.truth, config.clock},
+  runSensorProcess(node, SensorProcessConfig{channels::kStarTracker, config.truth, config.clock},
                    callbacks);
   return 0;
 }

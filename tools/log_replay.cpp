@@ -26,6 +26,7 @@
 #include "attsim/heartbeat_t.hpp"
 #include "attsim/resend_request_t.hpp"
 #include "attsim/scenario_t.hpp"
+#include "core/channels.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
 #include "core/scenario.hpp"
@@ -90,7 +91,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr const char* kScenarioChannel = "ATTSIM_SCENARIO";
 constexpr const char* kVerifierName = "attsim-verify";
 // Byte range of header.utime in every attsim payload (logger/log_event_format.hpp): the only
 // part of a lockstep payload that depends on wall time.
@@ -117,12 +117,13 @@ ComponentSpec componentSpec(const std::string& name) {
   // sensors consume ATT_TRUTH.
   if (name == "controller") {
     return {"controller",
-            {"GYRO", "STAR_TRACKER", "ATT_TRUTH"},
-            {"SIM_COMMAND"},
-            {"ACTUATOR_CMD", "ATT_ESTIMATE", "ATT_REFERENCE"}};
+            {channels::kGyro, channels::kStarTracker, channels::kAttTruth},
+            {channels::kSimCommand},
+            {channels::kActuatorCmd, channels::kAttEstimate, channels::kAttReference}};
   }
-  if (name == "gyro") return {"gyro", {"ATT_TRUTH"}, {}, {"GYRO"}};
-  if (name == "star-tracker") return {"star_tracker", {"ATT_TRUTH"}, {}, {"STAR_TRACKER"}};
+  if (name == "gyro") return {"gyro", {channels::kAttTruth}, {}, {channels::kGyro}};
+  if (name == "star-tracker")
+    return {"star_tracker", {channels::kAttTruth}, {}, {channels::kStarTracker}};
   throw std::runtime_error("--verify: unknown component '" + name +
                            "' (controller, gyro or star-tracker)");
 }
@@ -185,9 +186,9 @@ ParsedLog parseLog(const std::string& path, const ComponentSpec& spec) {
   std::map<std::string, int> roles;  // full channel -> 0 input, 1 command, 2 output
   while (reader.next(&event)) {
     const std::size_t this_index = index++;
-    const std::size_t suffix = std::strlen(kScenarioChannel);
+    const std::size_t suffix = std::strlen(channels::kScenario);
     if (!have_scenario && event.channel.size() >= suffix &&
-        event.channel.compare(event.channel.size() - suffix, suffix, kScenarioChannel) == 0) {
+        event.channel.compare(event.channel.size() - suffix, suffix, channels::kScenario) == 0) {
       scenario_t scenario;
       if (scenario.decode(event.data.data(), 0, static_cast<int>(event.data.size())) < 0) {
         throw std::runtime_error(event.channel + " event does not decode as scenario_t");
@@ -215,7 +216,7 @@ ParsedLog parseLog(const std::string& path, const ComponentSpec& spec) {
     }
   }
   if (!have_scenario) {
-    throw std::runtime_error(path + " has no " + kScenarioChannel +
+    throw std::runtime_error(path + " has no " + channels::kScenario +
                              " event (not written by attsim-logger?): the scenario is unknown");
   }
   for (auto& [channel, messages] : parsed.streams) {
@@ -459,10 +460,10 @@ class Verifier {
       commands_.push_back({&command, after});
     }
     lcm::Subscription* resend =
-        node.lcm().subscribe(log.prefix + "RESEND", &Verifier::onResend, this);
+        node.lcm().subscribe(log.prefix + channels::kResend, &Verifier::onResend, this);
     if (resend != nullptr) resend->setQueueCapacity(10000);
     lcm::Subscription* heartbeat =
-        node.lcm().subscribe(log.prefix + "HEARTBEAT", &Verifier::onHeartbeat, this);
+        node.lcm().subscribe(log.prefix + channels::kHeartbeat, &Verifier::onHeartbeat, this);
     if (heartbeat != nullptr) heartbeat->setQueueCapacity(1000);
   }
 

@@ -24,6 +24,7 @@
 #include "attsim/attitude_reference_t.hpp"
 #include "attsim/attitude_truth_t.hpp"
 #include "attsim/gyro_t.hpp"
+#include "core/channels.hpp"
 #include "core/quaternion.hpp"
 #include "core/scenario.hpp"
 #include "logger/log_file.hpp"
@@ -68,15 +69,15 @@ RunData readRun(const std::string& log_path, const std::string& prefix) {
   logger::LoggedEvent event;
   while (reader.next(&event)) {
     bool ok = true;
-    if (event.channel == prefix + "ATT_TRUTH") {
+    if (event.channel == prefix + channels::kAttTruth) {
       ok = decodeInto(event, &data.truth);
-    } else if (event.channel == prefix + "GYRO") {
+    } else if (event.channel == prefix + channels::kGyro) {
       ok = decodeInto(event, &data.gyro);
-    } else if (event.channel == prefix + "ATT_ESTIMATE") {
+    } else if (event.channel == prefix + channels::kAttEstimate) {
       ok = decodeInto(event, &data.estimate);
-    } else if (event.channel == prefix + "ATT_REFERENCE") {
+    } else if (event.channel == prefix + channels::kAttReference) {
       ok = decodeInto(event, &data.reference);
-    } else if (event.channel == prefix + "ACTUATOR_CMD") {
+    } else if (event.channel == prefix + channels::kActuatorCmd) {
       ok = decodeInto(event, &data.command);
     }
     if (!ok) ++data.decode_errors;
@@ -192,8 +193,8 @@ std::string missing(const std::vector<std::pair<std::string, bool>>& needs) {
 ReportPlot pointingPlot(const RunData& run, const std::string& prefix, ReportWriter* writer,
                         ReportFigures* figures) {
   ReportPlot plot = makePlot("pointing_error", "True pointing error (truth vs reference)");
-  plot.note = missing({{prefix + "ATT_TRUTH", !run.truth.empty()},
-                       {prefix + "ATT_REFERENCE", !run.reference.empty()}});
+  plot.note = missing({{prefix + channels::kAttTruth, !run.truth.empty()},
+                       {prefix + channels::kAttReference, !run.reference.empty()}});
   if (!plot.note.empty()) return plot;
   std::ostringstream dat;
   dat << "# t_s |dtheta_x| |dtheta_y| |dtheta_z| |dtheta| [arcsec]\n";
@@ -227,8 +228,8 @@ ReportPlot pointingPlot(const RunData& run, const std::string& prefix, ReportWri
 ReportPlot estimationPlot(const RunData& run, const std::string& prefix, ReportWriter* writer,
                           ReportFigures* figures) {
   ReportPlot plot = makePlot("estimation_error", "Estimation error with the estimator's ±3σ");
-  plot.note = missing({{prefix + "ATT_TRUTH", !run.truth.empty()},
-                       {prefix + "ATT_ESTIMATE", !run.estimate.empty()}});
+  plot.note = missing({{prefix + channels::kAttTruth, !run.truth.empty()},
+                       {prefix + channels::kAttEstimate, !run.estimate.empty()}});
   if (!plot.note.empty()) return plot;
   std::ostringstream dat;
   dat << "# t_s dtheta_x dtheta_y dtheta_z 3sigma_x 3sigma_y 3sigma_z [arcsec] state\n";
@@ -293,7 +294,7 @@ ReportPlot estimationPlot(const RunData& run, const std::string& prefix, ReportW
 
 ReportPlot ratesPlot(const RunData& run, const std::string& prefix, ReportWriter* writer) {
   ReportPlot plot = makePlot("body_rates", "Body rates (truth) and reference rates");
-  plot.note = missing({{prefix + "ATT_TRUTH", !run.truth.empty()}});
+  plot.note = missing({{prefix + channels::kAttTruth, !run.truth.empty()}});
   if (!plot.note.empty()) return plot;
   std::ostringstream dat;
   dat << "# index 0: truth t_s omega_b x y z [deg/s]\n";
@@ -325,8 +326,8 @@ ReportPlot ratesPlot(const RunData& run, const std::string& prefix, ReportWriter
 ReportPlot torquePlot(const RunData& run, const std::string& prefix, ReportWriter* writer) {
   ReportPlot plot =
       makePlot("torques", "Commanded (ACTUATOR_CMD) and applied (ATT_TRUTH) control torque");
-  plot.note = missing({{prefix + "ATT_TRUTH", !run.truth.empty()},
-                       {prefix + "ACTUATOR_CMD", !run.command.empty()}});
+  plot.note = missing({{prefix + channels::kAttTruth, !run.truth.empty()},
+                       {prefix + channels::kActuatorCmd, !run.command.empty()}});
   if (!plot.note.empty()) return plot;
   std::ostringstream dat;
   dat << "# index 0: commanded t_s(valid_from) torque_b x y z [mN m]\n";
@@ -361,7 +362,7 @@ ReportPlot torquePlot(const RunData& run, const std::string& prefix, ReportWrite
 ReportPlot wheelPlot(const RunData& run, const std::string& prefix, const Scenario& scenario,
                      ReportWriter* writer) {
   ReportPlot plot = makePlot("wheel_speeds", "Reaction wheel speeds and their limits");
-  plot.note = missing({{prefix + "ATT_TRUTH", !run.truth.empty()}});
+  plot.note = missing({{prefix + channels::kAttTruth, !run.truth.empty()}});
   if (!plot.note.empty()) return plot;
   const int wheels = run.truth.begin()->second.num_wheels;
   if (wheels <= 0) {
@@ -406,8 +407,8 @@ ReportPlot wheelPlot(const RunData& run, const std::string& prefix, const Scenar
 ReportPlot allanPlot(const RunData& run, const std::string& prefix, const Scenario& scenario,
                      ReportWriter* writer, ReportFigures* figures) {
   ReportPlot plot = makePlot("gyro_allan", "Gyro Allan deviation against the configured noise");
-  plot.note = missing({{prefix + "ATT_TRUTH", !run.truth.empty()},
-                       {prefix + "GYRO", !run.gyro.empty()}});
+  plot.note = missing({{prefix + channels::kAttTruth, !run.truth.empty()},
+                       {prefix + channels::kGyro, !run.gyro.empty()}});
   if (!plot.note.empty()) return plot;
   figures->gyro_period_s = 1.0 / scenario.getDouble("sensors.gyro.rate_hz");
   figures->gyro_arw = scenario.getDouble("sensors.gyro.arw");

@@ -10,6 +10,7 @@
 
 #include "attsim/sim_command_t.hpp"
 #include "attsim/sim_control_t.hpp"
+#include "core/channels.hpp"
 #include "core/lcm_node.hpp"
 #include "core/quaternion.hpp"
 #include "core/realtime_sched.hpp"
@@ -155,7 +156,7 @@ void addGuidanceVerb(CLI::App& cmd, const std::string& verb, const std::string& 
       }
       msg.rate_rad_s = o->rate_rad_s;
     }
-    *exit_code = publishOnce(*o, "SIM_COMMAND", msg);
+    *exit_code = publishOnce(*o, channels::kSimCommand, msg);
   });
 }
 
@@ -171,7 +172,7 @@ void addControlVerb(CLI::App& cmd, const std::string& verb, std::int8_t action,
     sim_control_t msg{};
     msg.action = action;
     msg.step_sim_utime = static_cast<std::int64_t>(std::llround(o->step_s * 1e6));
-    *exit_code = publishOnce(*o, "SIM_CONTROL", msg);
+    *exit_code = publishOnce(*o, channels::kSimControl, msg);
   });
 }
 

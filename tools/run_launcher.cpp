@@ -21,6 +21,7 @@
 #include "attsim/heartbeat_t.hpp"
 #include "attsim/log_progress_t.hpp"
 #include "attsim/resend_request_t.hpp"
+#include "core/channels.hpp"
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
 #include "core/network_namespace.hpp"
@@ -228,7 +229,7 @@ struct FleetRelay {
   static void onLogProgress(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/,
                             FleetRelay* self) {
     for (const std::string& prefix : self->prefixes) {
-      self->lcm->publish(prefix + "LOG_PROGRESS", rbuf->data, rbuf->data_size);
+      self->lcm->publish(prefix + channels::kLogProgress, rbuf->data, rbuf->data_size);
     }
   }
   static void onResend(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/,
@@ -247,7 +248,8 @@ struct FleetRelay {
         owner = &prefix;
       }
     }
-    if (owner != nullptr) self->lcm->publish(*owner + "RESEND", rbuf->data, rbuf->data_size);
+    if (owner != nullptr)
+      self->lcm->publish(*owner + channels::kResend, rbuf->data, rbuf->data_size);
   }
 };
 
@@ -527,8 +529,8 @@ int runSimulation(const RunOptions& options) {
       craft.sim_utime = std::max(craft.sim_utime, hb.sim_utime);
     }
   };
-  std::set<std::string> heartbeat_channels{node.channelName("HEARTBEAT")};
-  for (const Craft& craft : crafts) heartbeat_channels.insert(craft.prefix + "HEARTBEAT");
+  std::set<std::string> heartbeat_channels{node.channelName(channels::kHeartbeat)};
+  for (const Craft& craft : crafts) heartbeat_channels.insert(craft.prefix + channels::kHeartbeat);
   for (const std::string& channel : heartbeat_channels) {
     node.lcm().subscribeFunction(channel, &HeartbeatSink::onMessage, &heartbeat_sink);
   }
@@ -543,13 +545,16 @@ int runSimulation(const RunOptions& options) {
   // again (the logger repeats its report every flush).
   SubscribeOptions progress_options;
   progress_options.queue_capacity = kProgressQueueCapacity;
-  node.subscribe<log_progress_t>("LOG_PROGRESS", [&](const log_progress_t& msg, const RxInfo&) {
-    // Nothing can be logged before it is published: progress beyond the dynamics' simulation
-    // time is forged or corrupt (it would skip the wait for the logger at the end). The logger
-    // repeats it, so what is dropped while the 1 Hz heartbeat time lags comes again.
-    if (msg.complete_sim_utime > simUtime()) return;
-    log_complete_utime = std::max(log_complete_utime, msg.complete_sim_utime);
-  }, progress_options);
+  node.subscribe<log_progress_t>(
+      channels::kLogProgress,
+      [&](const log_progress_t& msg, const RxInfo&) {
+        // Nothing can be logged before it is published: progress beyond the dynamics' simulation
+        // time is forged or corrupt (it would skip the wait for the logger at the end). The logger
+        // repeats it, so what is dropped while the 1 Hz heartbeat time lags comes again.
+        if (msg.complete_sim_utime > simUtime()) return;
+        log_complete_utime = std::max(log_complete_utime, msg.complete_sim_utime);
+      },
+      progress_options);
   // A fleet shares one logger on run.prefix while each spacecraft's processes listen on their
   // own prefix: the launcher hands the logger's LOG_PROGRESS (flow control) to every spacecraft
   // and each of its RESEND requests to the spacecraft that owns the channel, same bytes.
@@ -557,9 +562,10 @@ int runSimulation(const RunOptions& options) {
   for (const Craft& craft : crafts) craft_prefixes.push_back(craft.prefix);
   FleetRelay relay{&node.lcm(), craft_prefixes};
   if (fleet_run && has_logger) {
-    node.lcm().subscribeFunction(node.channelName("LOG_PROGRESS"), &FleetRelay::onLogProgress,
+    node.lcm().subscribeFunction(node.channelName(channels::kLogProgress),
+                                 &FleetRelay::onLogProgress, &relay);
+    node.lcm().subscribeFunction(node.channelName(channels::kResend), &FleetRelay::onResend,
                                  &relay);
-    node.lcm().subscribeFunction(node.channelName("RESEND"), &FleetRelay::onResend, &relay);
   }
 
   Progress progress(options.progress, duration_s);

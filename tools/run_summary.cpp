@@ -9,6 +9,7 @@
 #include "attsim/attitude_estimate_t.hpp"
 #include "attsim/attitude_reference_t.hpp"
 #include "attsim/attitude_truth_t.hpp"
+#include "core/channels.hpp"
 #include "core/quaternion.hpp"
 #include "logger/log_file.hpp"
 #include "logger/log_tools.hpp"
@@ -133,9 +134,9 @@ nlohmann::json attitudeStats(const std::string& log_path, const std::string& pre
   std::vector<std::pair<std::int64_t, Q4>> references;
   std::vector<std::pair<std::int64_t, Q4>> estimates;
   auto toQ4 = [](const double* q) { return Q4{q[0], q[1], q[2], q[3]}; };
-  const std::string truth_channel = prefix + "ATT_TRUTH";
-  const std::string reference_channel = prefix + "ATT_REFERENCE";
-  const std::string estimate_channel = prefix + "ATT_ESTIMATE";
+  const std::string truth_channel = prefix + channels::kAttTruth;
+  const std::string reference_channel = prefix + channels::kAttReference;
+  const std::string estimate_channel = prefix + channels::kAttEstimate;
   try {
     logger::LogFileReader reader(log_path);
     logger::LoggedEvent event;

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "attsim/heartbeat_t.hpp"
+#include "core/channels.hpp"
 #include "core/scenario.hpp"
 #include "tools/commands.hpp"
 #include "tools/run_isolation.hpp"
@@ -159,7 +160,7 @@ int runStatus(ViewOptions o) {
   HeartbeatListener listener(&table);
   // Raw subscription, one decode per datagram: HEARTBEAT streams of different processes can share
   // a publisher id in lockstep, so LcmNode's per-(channel, id) sequencing would see false gaps.
-  lcm.subscribe(o.prefix + "HEARTBEAT", &HeartbeatListener::handle, &listener);
+  lcm.subscribe(o.prefix + channels::kHeartbeat, &HeartbeatListener::handle, &listener);
 
   std::signal(SIGINT, onStopSignal);
   std::signal(SIGTERM, onStopSignal);
