@@ -42,3 +42,18 @@ add_subdirectory(logger)
 add_subdirectory(tools)
 add_subdirectory(tests)
 add_subdirectory(bench)
+
+# Every GoogleTest program under tests/: one shared precompiled header and -O1 instead of -O3
+# (cmake/AttsimPch.cmake), for build time. Test bodies are mostly assertion code; the models they
+# exercise are compiled at the Release flags into the libraries they link. No result depends on
+# it: without -ffast-math and with -ffp-contract=off (C++17 without GNU extensions) GCC neither
+# reassociates nor fuses floating-point operations at any -O level, so every double a test
+# computes is the same. (The same header for the programs and libraries at -O3 saved nothing:
+# attsim-dynamics' main 26.3 vs 26.9 CPU s side by side; their time is code generation.)
+include(${PROJECT_SOURCE_DIR}/cmake/AttsimPch.cmake)
+attsim_shared_pch(NAME attsim_test_pch
+  DIRS tests LINKING "GTest::"
+  HEADERS ${ATTSIM_PCH_STD_HEADERS} <random> <gtest/gtest.h> <Eigen/Dense> <nlohmann/json.hpp>
+          <spdlog/spdlog.h>
+  LIBS GTest::gtest Eigen3::Eigen nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
+  OPTIONS -O1)

@@ -13,6 +13,3 @@ add_subdirectory(report)
 add_subdirectory(faults)
 add_subdirectory(in_process)  # attsim run --in-process (owner: perf)
 
-# Every GoogleTest program above: one shared precompiled header, -O1 (cmake/AttsimTestPch.cmake).
-include(${PROJECT_SOURCE_DIR}/cmake/AttsimTestPch.cmake)
-attsim_use_test_pch()
