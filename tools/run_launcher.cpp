@@ -900,8 +900,21 @@ int runSimulation(const RunOptions& options) {
   }
   const fs::path summary_path = run_dir / "summary.json";
   {
-    std::ofstream out(summary_path);
+    // Whole or not at all: a checked temporary file in the run directory, renamed over
+    // summary.json (a reader never sees a partial one). A summary not written fails the run.
+    const fs::path tmp_path = run_dir / "summary.json.tmp";
+    std::ofstream out(tmp_path);
     out << summary.dump(2) << "\n";
+    out.close();
+    std::error_code write_ec;
+    if (out) fs::rename(tmp_path, summary_path, write_ec);
+    if (!out || write_ec) {
+      std::cerr << "attsim run: cannot write " << summary_path
+                << (write_ec ? ": " + write_ec.message() : std::string()) << " (the run ended "
+                << status << ")" << std::endl;
+      fs::remove(tmp_path, write_ec);
+      return kRunFailedExitCode;
+    }
   }
 
   std::ostringstream line;

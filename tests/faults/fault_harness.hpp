@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <gtest/gtest.h>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
 #include <mutex>
@@ -33,9 +34,53 @@ using attsim_test::readFile;
 using attsim_test::waitExit;
 using attsim_test::WorkDirTest;
 
-inline nlohmann::json readSummary(const fs::path& run_dir) {
-  std::ifstream in(run_dir / "summary.json");
-  return nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+// The last max_bytes of the file at path (all of it if shorter).
+inline std::string fileTail(const fs::path& path, std::size_t max_bytes) {
+  const std::string text = readFile(path);
+  return text.size() <= max_bytes ? text : "..." + text.substr(text.size() - max_bytes);
+}
+
+// What is in dir (names, sizes), one level deep; "(missing)" when dir does not exist.
+inline std::string listDir(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return "  (missing)\n";
+  std::string out;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    out += "  " + entry.path().filename().string();
+    std::error_code size_ec;
+    if (entry.is_regular_file(size_ec)) {
+      out += " (" + std::to_string(entry.file_size(size_ec)) + " B)";
+    } else if (entry.is_directory(size_ec)) {
+      out += "/";
+    }
+    out += "\n";
+  }
+  return out.empty() ? "  (empty)\n" : out;
+}
+
+// RUN_DIR/summary.json as a JSON object. When it is missing, empty or does not parse, the test
+// fails saying what was found (exists, size, the first bytes, the run directory's files, the tail
+// of the launcher's stderr at launcher_stderr) and an empty object is returned, so the caller's
+// value() checks fail as such instead of throwing on a discarded value.
+inline nlohmann::json readSummary(const fs::path& run_dir, const fs::path& launcher_stderr) {
+  const fs::path path = run_dir / "summary.json";
+  std::ifstream in(path);
+  nlohmann::json s = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (!s.is_discarded() && s.is_object()) return s;
+  std::error_code ec;
+  const bool exists = fs::exists(path, ec);
+  std::string what = path.string() + (exists ? " does not parse as a JSON object" : " is missing");
+  if (exists) {
+    const std::string text = readFile(path);
+    what += " (" + std::to_string(text.size()) + " B; first bytes: \"" + text.substr(0, 200) + "\")";
+  }
+  ADD_FAILURE() << what << "\nwork directory " << run_dir.parent_path().string() << ":\n"
+                << listDir(run_dir.parent_path()) << "run directory " << run_dir.string()
+                << ":\n"
+                << listDir(run_dir) << "launcher stderr (" << launcher_stderr.string()
+                << ") tail:\n"
+                << fileTail(launcher_stderr, 2000);
+  return nlohmann::json::object();
 }
 
 #ifdef ATTSIM_BINARY

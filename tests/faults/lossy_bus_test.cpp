@@ -192,7 +192,7 @@ class LossyBus : public WorkDirTest {
     const double wall_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     EXPECT_EQ(code, 0) << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
-    EXPECT_EQ(readSummary(run_dir).value("status", ""), "complete");
+    EXPECT_EQ(readSummary(run_dir, work_ / "attsim.stderr").value("status", ""), "complete");
     std::printf("[ measured ] %s: %.1f s wall\n", name.c_str(), wall_s);
     return run_dir;
   }
@@ -302,7 +302,7 @@ TEST_F(LossyBus, RealtimeBusDownForTwoSecondsTheRunSummaryNamesTheOutage) {
   const int code = waitExit(launcher, kRunTimeoutS);
   const std::string out = readFile(work_ / "attsim.stdout");
   EXPECT_EQ(code, 0) << out << readFile(work_ / "attsim.stderr");
-  const nlohmann::json s = readSummary(run_dir);
+  const nlohmann::json s = readSummary(run_dir, work_ / "attsim.stderr");
   EXPECT_EQ(s.value("status", ""), "complete");
   std::map<std::string, nlohmann::json> outages;
   for (const auto& o : s["log_summary"]["outages"]) {

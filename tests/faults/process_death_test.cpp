@@ -109,7 +109,7 @@ class ProcessDeath : public WorkDirTest {
     const int code = waitExit(launcher, kRunTimeoutS);
     heard_ = watch.heard();
     EXPECT_EQ(code, 0) << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
-    nlohmann::json s = readSummary(run_dir);
+    nlohmann::json s = readSummary(run_dir, work_ / "attsim.stderr");
     EXPECT_EQ(s.value("status", ""), "complete");
     EXPECT_EQ(s.value("restarts", -1), victim.empty() ? 0 : 1) << s.dump(1);
     if (!victim.empty()) {

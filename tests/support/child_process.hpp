@@ -13,9 +13,11 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -128,18 +130,22 @@ inline pid_t parentOf(const std::string& stat) {
   return ppid;
 }
 
-// A test with its own fresh work directory, TMP/<prefix><test name>_<pid>: removed after a
-// passing test, kept after a failure.
+// A test with its own fresh work directory, TMP/<prefix><test name>_XXXXXX (mkdtemp): removed
+// after a passing test, kept after a failure. Not named by the pid: under scripts/netns-run every
+// test is the same pid of its own PID namespace while /tmp is the host's, so two suites running
+// the same case at once (two build trees on one machine) shared one directory, and one's
+// remove_all deleted the other's run (a launcher that exited 0 left no summary.json).
 class WorkDirTest : public ::testing::Test {
  protected:
   explicit WorkDirTest(std::string work_prefix) : work_prefix_(std::move(work_prefix)) {}
 
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    work_ = fs::temp_directory_path() /
-            (work_prefix_ + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(work_);
-    fs::create_directories(work_);
+    std::string templ =
+        (fs::temp_directory_path() / (work_prefix_ + std::string(info->name()) + "_XXXXXX"))
+            .string();
+    ASSERT_NE(::mkdtemp(templ.data()), nullptr) << templ << ": " << std::strerror(errno);
+    work_ = templ;
   }
   void TearDown() override {
     if (!HasFailure()) fs::remove_all(work_);
