@@ -155,6 +155,20 @@ class Observer {
   bool spinUntil(const std::function<bool()>& done, double timeout_s) {
     return node_.spinUntil(done, timeout_s);
   }
+  // spinUntil that, like waitFor, asks for truth not seen when the stream goes quiet: the last
+  // datagram of a full-speed burst lost shows no gap, and a dynamics that then holds (logger
+  // window, pause) publishes nothing that would.
+  bool spinUntilAsking(const std::function<bool()>& done, double timeout_s) {
+    const double deadline = monotonicNow() + timeout_s;
+    while (!done() && monotonicNow() < deadline) {
+      node_.spinOnce(std::min(0.02, std::max(0.0, deadline - monotonicNow())));
+      if (monotonicNow() - last_truth_s_ > 0.05) {
+        node_.requestMissing("ATT_TRUTH");
+        last_truth_s_ = monotonicNow();
+      }
+    }
+    return done();
+  }
 
   const std::vector<attitude_truth_t>& truths() const { return truths_; }
   const std::vector<std::vector<std::uint8_t>>& payloads() const { return payloads_; }
@@ -660,13 +674,18 @@ processes:
   const SimMicros complete = reached + kMicrosPerSecond;
   // Repeated like the real logger's periodic LOG_PROGRESS: one datagram may be lost on a loaded
   // machine (the suite failed once here, 1 run in ~10, waiting on a single message).
+  // Asking for unseen truth: the fresh-clone suite once failed here (advanced false at load ~5)
+  // while nothing asked for the burst's last datagram.
   bool advanced = false;
   for (int i = 0; i < 50 && !advanced; ++i) {
     progress(complete);
-    advanced = observer.spinUntil(
+    advanced = observer.spinUntilAsking(
         [&] { return observer.truths().back().header.sim_utime >= complete + kWindowUs; }, 0.1);
   }
-  ASSERT_TRUE(advanced);
+  ASSERT_TRUE(advanced) << "newest truth heard " << observer.truths().back().header.sim_utime
+                        << " us, held at " << reached << " us, LOG_PROGRESS " << complete
+                        << " us\n"
+                        << dynamics.log();
   observer.spinFor(0.3);
   EXPECT_EQ(observer.truths().back().header.sim_utime, complete + kWindowUs)
       << "advances exactly to the end of the window";
