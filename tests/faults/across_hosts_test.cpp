@@ -9,8 +9,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <functional>
+#include <random>
 #include <set>
 
 #include "core/network_namespace.hpp"
@@ -42,27 +44,46 @@ constexpr double kRecoveredDeg = 0.01;
 
 int sh(const std::string& command) { return std::system(command.c_str()); }
 
+// A suffix for names this run creates in shared places: 8 hex digits from the system's entropy.
+std::string uniqueTag() {
+  std::random_device entropy;
+  char tag[16];
+  std::snprintf(tag, sizeof tag, "%08x", static_cast<unsigned>(entropy()));
+  return tag;
+}
+
 // Two namespaces hostA/hostB with a veth pair 10.77.0.1 <-> 10.77.0.2 and the multicast route.
+// Their names are unique to the run: `ip netns` keeps them in /run/netns, which every test shares
+// (scripts/netns-run gives each its own network, PID and mount namespace, not its own /run), so
+// with fixed names two cases running at once collided ("Cannot create namespace file
+// /run/netns/attsimA: File exists", seen in a chroot suite) and the one's destructor deleted the
+// other's namespaces. (vethA/vethB are made in the test's own network namespace: no collision.)
 class TwoHosts {
  public:
-  TwoHosts() {
-    ok_ = sh("ip netns add attsimA && ip netns add attsimB && "
-             "ip link add vethA type veth peer name vethB && "
-             "ip link set vethA netns attsimA && ip link set vethB netns attsimB && "
-             "ip -n attsimA addr add 10.77.0.1/24 dev vethA && "
-             "ip -n attsimB addr add 10.77.0.2/24 dev vethB && "
-             "ip -n attsimA link set lo up && ip -n attsimB link set lo up && "
-             "ip -n attsimA link set vethA up multicast on && "
-             "ip -n attsimB link set vethB up multicast on && "
-             "ip -n attsimA route add 224.0.0.0/4 dev vethA && "
-             "ip -n attsimB route add 224.0.0.0/4 dev vethB") == 0;
+  TwoHosts() : a_("attsimA-" + uniqueTag()), b_("attsimB-" + uniqueTag()) {
+    const std::string& a = a_;
+    const std::string& b = b_;
+    ok_ = sh("ip netns add " + a + " && ip netns add " + b + " && " +
+             "ip link add vethA type veth peer name vethB && " +
+             "ip link set vethA netns " + a + " && ip link set vethB netns " + b + " && " +
+             "ip -n " + a + " addr add 10.77.0.1/24 dev vethA && " +
+             "ip -n " + b + " addr add 10.77.0.2/24 dev vethB && " +
+             "ip -n " + a + " link set lo up && ip -n " + b + " link set lo up && " +
+             "ip -n " + a + " link set vethA up multicast on && " +
+             "ip -n " + b + " link set vethB up multicast on && " +
+             "ip -n " + a + " route add 224.0.0.0/4 dev vethA && " +
+             "ip -n " + b + " route add 224.0.0.0/4 dev vethB") == 0;
   }
   ~TwoHosts() {
-    [[maybe_unused]] int r = sh("ip netns del attsimA 2>/dev/null; ip netns del attsimB 2>/dev/null");
+    [[maybe_unused]] int r =
+        sh("ip netns del " + a_ + " 2>/dev/null; ip netns del " + b_ + " 2>/dev/null");
   }
   bool ok() const { return ok_; }
+  const std::string& a() const { return a_; }  // host A's namespace name
+  const std::string& b() const { return b_; }  // host B's
 
  private:
+  std::string a_, b_;
   bool ok_ = false;
 };
 
@@ -121,7 +142,7 @@ TEST_F(AcrossHosts, LockstepRunOnTwoHostsGivesTheSingleHostTruth) {
                                        "udpm://239.255.76.67:7667?ttl=0");
   TwoHosts hosts;
   ASSERT_TRUE(hosts.ok());
-  const fs::path split = runProcesses("split", kLockstepScenario, "lockstep", "attsimA", "attsimB", kUrl);
+  const fs::path split = runProcesses("split", kLockstepScenario, "lockstep", hosts.a(), hosts.b(), kUrl);
   std::map<std::int64_t, std::vector<std::uint8_t>> reference;
   for (const auto& r : readTruth(single / "log.lcm")) reference[r.sim_utime] = r.payload;
   ASSERT_EQ(reference.size(), 3001U);
@@ -140,12 +161,12 @@ TEST_F(AcrossHosts, RealtimeLinkDownForTwoSecondsControllerCoastsAndRecovers) {
   TwoHosts hosts;
   ASSERT_TRUE(hosts.ok());
   const fs::path dir = runProcesses(
-      "split", kRealtimeScenario, "realtime", "attsimA", "attsimB", kUrl, [&] {
+      "split", kRealtimeScenario, "realtime", hosts.a(), hosts.b(), kUrl, [&] {
         std::this_thread::sleep_for(std::chrono::duration<double>(kOutageAtS));
-        EXPECT_EQ(sh("ip -n attsimA link set vethA down"), 0);
+        EXPECT_EQ(sh("ip -n " + hosts.a() + " link set vethA down"), 0);
         std::this_thread::sleep_for(std::chrono::duration<double>(kOutageS));
-        EXPECT_EQ(sh("ip -n attsimA link set vethA up && "
-                     "ip -n attsimA route replace 224.0.0.0/4 dev vethA"),
+        EXPECT_EQ(sh("ip -n " + hosts.a() + " link set vethA up && ip -n " + hosts.a() +
+                     " route replace 224.0.0.0/4 dev vethA"),
                   0);
       });
   // The outage as host B saw it: the longest hole in the logged truth.
