@@ -138,14 +138,7 @@ class Observer {
   // Serves the bus until the child exits, asking for truth it has not seen when the stream is
   // quiet (the last datagram lost shows no gap).
   std::optional<int> waitFor(ChildProcess& child, double timeout_s) {
-    const double deadline = monotonicNow() + timeout_s;
-    while (!child.poll() && monotonicNow() < deadline) {
-      node_.spinOnce(0.02);
-      if (monotonicNow() - last_truth_s_ > 0.05) {
-        node_.requestMissing("ATT_TRUTH");
-        last_truth_s_ = monotonicNow();
-      }
-    }
+    spinUntilAsking([&] { return child.poll().has_value(); }, timeout_s);
     return child.poll();
   }
   void spinFor(double seconds) {
@@ -155,7 +148,7 @@ class Observer {
   bool spinUntil(const std::function<bool()>& done, double timeout_s) {
     return node_.spinUntil(done, timeout_s);
   }
-  // spinUntil that, like waitFor, asks for truth not seen when the stream goes quiet: the last
+  // spinUntil that asks for truth not seen when the stream goes quiet: the last
   // datagram of a full-speed burst lost shows no gap, and a dynamics that then holds (logger
   // window, pause) publishes nothing that would.
   bool spinUntilAsking(const std::function<bool()>& done, double timeout_s) {
