@@ -651,4 +651,40 @@ std::vector<std::string> LockstepInputQueue::missingBy(SimMicros t_c) const {
   return missing;
 }
 
+// ---- RealtimePacing --------------------------------------------------------------------------
+
+RealtimePacing::RealtimePacing(const ControllerConfig& config)
+    : config_(config),
+      grace_s_(0.5 * (config.estimator == EstimatorKind::kTruth ? config.truth.periodSeconds()
+                                                               : config.gyro.periodSeconds())) {}
+
+void RealtimePacing::onInput(SimMicros sim_utime, bool paces, double now_s) {
+  latest_input_ = std::max(latest_input_, sim_utime);
+  if (paces) latest_pacing_ = std::max(latest_pacing_, sim_utime);
+  if (next_control_ < 0) next_control_ = config_.control.nextAtOrAfter(latest_input_);
+  if (due_since_s_ < 0 && next_control_ <= latest_input_) due_since_s_ = now_s;
+}
+
+bool RealtimePacing::paced(SimMicros t_c) const {
+  const SimMicros due =
+      config_.estimator == EstimatorKind::kTruth ? t_c : config_.gyro.lastAtOrBefore(t_c);
+  return latest_pacing_ >= due;
+}
+
+std::optional<SimMicros> RealtimePacing::take(double now_s) {
+  if (next_control_ < 0 || next_control_ > latest_input_) return std::nullopt;
+  if (!paced(next_control_) && now_s - due_since_s_ < grace_s_) return std::nullopt;
+  const SimMicros t_c = next_control_;
+  next_control_ += config_.control.period();
+  // An instant already due became due no earlier than this one: its grace keeps that start (a
+  // silent gyro costs one grace per input that moves time on, not one per control instant).
+  if (next_control_ > latest_input_) due_since_s_ = -1.0;
+  return t_c;
+}
+
+double RealtimePacing::waitBudget(double now_s, double longest) const {
+  if (due_since_s_ < 0 || next_control_ > latest_input_ || paced(next_control_)) return longest;
+  return std::clamp(due_since_s_ + grace_s_ - now_s, 0.0, longest);
+}
+
 }  // namespace attsim

@@ -290,4 +290,36 @@ void LockstepInputQueue::deliverUpTo(SimMicros t_c, Controller& controller) {
   }
 }
 
+// ---- realtime pacing -------------------------------------------------------------------------
+// When a realtime controller acts (DESIGN.md §4: on simulation time carried in messages). At
+// control instant t_c it acts once the sample every command is computed from has arrived: the GYRO
+// sample due by t_c (the estimator propagates on it), or ATT_TRUTH at t_c with the truth
+// estimator. An input reaching t_c (the STAR_TRACKER sample of the same instant often beats the
+// gyro's) starts a wall-time grace of half a gyro (truth) period; if the pacing sample has not
+// come by its end (lost, or its sensor stopped), the controller acts without it.
+// Acting on the first input to reach t_c sent ~1 % of commands out on the previous gyro sample,
+// 10 ms old (bench/run, the p99 of GYRO -> ACTUATOR_CMD latency).
+class RealtimePacing {
+ public:
+  explicit RealtimePacing(const ControllerConfig& config);
+  // An accepted input with this header.sim_utime; `paces`: the GYRO (ATT_TRUTH with the truth
+  // estimator) the controller waits for. now_s: monotonic wall time [s].
+  void onInput(SimMicros sim_utime, bool paces, double now_s);
+  // The control instant to act at now, if one is due (then the next one is considered).
+  std::optional<SimMicros> take(double now_s);
+  // [s] wall time until a pending grace ends (for the receive wait), or `longest` if none.
+  double waitBudget(double now_s, double longest) const;
+  double graceSeconds() const { return grace_s_; }
+  SimMicros nextControl() const { return next_control_; }  // -1 before any input
+
+ private:
+  bool paced(SimMicros t_c) const;
+  ControllerConfig config_;
+  double grace_s_ = 0.0;
+  SimMicros next_control_ = -1;  // -1: no input yet
+  SimMicros latest_input_ = -1;  // newest sim time any input reached
+  SimMicros latest_pacing_ = -1;  // newest sim time of the pacing input
+  double due_since_s_ = -1.0;     // wall time an input first reached next_control_ (-1: not yet)
+};
+
 }  // namespace attsim

@@ -134,9 +134,9 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
         static_cast<int>(std::ceil(lockstep_timeout_s / input_options.resend_retry_s)) + 1;
   }
 
-  // realtime: the newest simulation time any input has reached.
-  SimMicros latest_input_utime = -1;
-  auto noteInputTime = [&](SimMicros t) { latest_input_utime = std::max(latest_input_utime, t); };
+  // realtime: acts at each control instant once its gyro (truth) sample is in, or after a grace.
+  RealtimePacing pacing(config);
+  auto noteInputTime = [&](SimMicros t, bool paces) { pacing.onInput(t, paces, monotonicNow()); };
   // Lockstep restart: the first simulation time heard on each input channel. The restart acts
   // from the latest of them, the start of the shortest history (GYRO: 512 messages = 5.12 s at
   // 100 Hz), not from the first input heard: when STAR_TRACKER's reply came first (its 512 cover
@@ -163,7 +163,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
           queue.addGyro(msg.header.sim_utime, sample, why.empty());
         } else if (why.empty()) {
           controller->onGyro(sample);
-          noteInputTime(msg.header.sim_utime);
+          noteInputTime(msg.header.sim_utime, !use_truth);
         }
       },
       input_options);
@@ -179,7 +179,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
             queue.addStarTracker(msg.header.sim_utime, m, why.empty());
           } else if (why.empty()) {
             controller->onStarTracker(m);
-            noteInputTime(msg.header.sim_utime);
+            noteInputTime(msg.header.sim_utime, false);
           }
         },
         input_options);
@@ -196,7 +196,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
             queue.addTruth(msg.header.sim_utime, q, w, why.empty());
           } else if (why.empty()) {
             controller->onTruth(msg.header.sim_utime, q, w);
-            noteInputTime(msg.header.sim_utime);
+            noteInputTime(msg.header.sim_utime, true);
           }
         },
         input_options);
@@ -244,7 +244,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
   LockstepWait wait(node, lockstep_timeout_s);
   try {
     while (!node.stopRequested()) {
-      node.spinOnce(kSpinWaitS);
+      node.spinOnce(lockstep ? kSpinWaitS : pacing.waitBudget(monotonicNow(), kSpinWaitS));
       if (lockstep) {
         while (!node.stopRequested()) {
           if (next_control < 0 && queue.firstSeen() >= 0) {
@@ -276,12 +276,8 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
           next_control += config.control.period();
         }
       } else {
-        if (latest_input_utime >= 0 && next_control < 0)
-          next_control = config.control.nextAtOrAfter(latest_input_utime);
-        while (next_control >= 0 && next_control <= latest_input_utime) {
-          act(next_control);
-          next_control += config.control.period();
-        }
+        while (const std::optional<SimMicros> t_c = pacing.take(monotonicNow())) act(*t_c);
+        next_control = pacing.nextControl();
       }
     }
   } catch (const std::exception& e) {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -477,6 +478,68 @@ TEST(LockstepInputQueue, TruthEstimatorOwesAttTruthAndNotTheStarTracker) {
   EXPECT_EQ(q.missingBy(0), (std::vector<std::string>{"ATT_TRUTH"}));
   q.addTruth(0, Quaternion::identity(), Vec3::Zero(), true);
   EXPECT_TRUE(q.missingBy(0).empty());
+}
+
+// Realtime: a STAR_TRACKER sample reaching control instant t_c before the GYRO sample of t_c does
+// not make the controller act (it would command on the 10 ms old gyro sample: bench/run's GYRO ->
+// ACTUATOR_CMD p99 of 10 ms); the gyro sample does, at once.
+TEST(RealtimePacing, ActsOnAnInstantWhenItsGyroSampleArrivesNotOnAStarTrackerOfTheSameInstant) {
+  const ControllerConfig c = controllerConfigFromScenario(Scenario::load("", {}));
+  ASSERT_EQ(c.control.period(), 50 * kMs);
+  ASSERT_EQ(c.gyro.period(), 10 * kMs);
+  RealtimePacing p(c);
+  EXPECT_DOUBLE_EQ(p.graceSeconds(), 0.005);  // half a gyro period
+  EXPECT_FALSE(p.take(0.0).has_value());      // nothing heard
+  p.onInput(0, true, 0.0);
+  EXPECT_EQ(p.take(0.0), std::optional<SimMicros>(0));
+  EXPECT_FALSE(p.take(0.0).has_value());
+  for (SimMicros t = 10 * kMs; t <= 40 * kMs; t += 10 * kMs) p.onInput(t, true, 0.01);
+  EXPECT_FALSE(p.take(0.04).has_value());  // 50 ms not reached
+  p.onInput(50 * kMs, false, 1.0);         // STAR_TRACKER of 50 ms first
+  EXPECT_FALSE(p.take(1.0).has_value());
+  EXPECT_DOUBLE_EQ(p.waitBudget(1.001, 0.002), 0.002);  // the receive wait is not cut short...
+  EXPECT_NEAR(p.waitBudget(1.004, 0.002), 0.001, 1e-12);  // ...until the grace is ending
+  EXPECT_FALSE(p.take(1.0049).has_value());
+  p.onInput(50 * kMs, true, 1.0049);  // its GYRO, within the grace
+  EXPECT_EQ(p.take(1.0049), std::optional<SimMicros>(50 * kMs));
+  EXPECT_EQ(p.nextControl(), 100 * kMs);
+  EXPECT_DOUBLE_EQ(p.waitBudget(1.005, 0.002), 0.002);  // nothing pending
+}
+
+// Realtime: a gyro sample that never comes (lost, or the gyro stopped) holds an instant for one
+// grace, measured from the first input that reached it; instants that became due together are
+// then all taken (one grace per input that moved time on, not one per instant). A later gyro
+// sample (the one due was lost) paces the instant at once.
+TEST(RealtimePacing, ActsWithoutTheGyroSampleAfterTheGraceAndOnALaterSampleAtOnce) {
+  const ControllerConfig c = controllerConfigFromScenario(Scenario::load("", {}));
+  RealtimePacing p(c);
+  p.onInput(0, true, 0.0);
+  ASSERT_EQ(p.take(0.0), std::optional<SimMicros>(0));
+  p.onInput(50 * kMs, false, 2.0);  // STAR_TRACKER only
+  EXPECT_FALSE(p.take(2.0049).has_value());
+  EXPECT_EQ(p.take(2.0051), std::optional<SimMicros>(50 * kMs));
+  p.onInput(200 * kMs, false, 3.0);  // 100, 150, 200 ms due at once, still no gyro
+  EXPECT_FALSE(p.take(3.004).has_value());
+  EXPECT_EQ(p.take(3.0051), std::optional<SimMicros>(100 * kMs));
+  EXPECT_EQ(p.take(3.0051), std::optional<SimMicros>(150 * kMs));
+  EXPECT_EQ(p.take(3.0051), std::optional<SimMicros>(200 * kMs));
+  EXPECT_FALSE(p.take(10.0).has_value());  // 250 ms not reached
+  p.onInput(260 * kMs, true, 4.0);  // the gyro back; its 250 ms sample was lost
+  EXPECT_EQ(p.take(4.0), std::optional<SimMicros>(250 * kMs));
+}
+
+// With the truth estimator the command is computed from ATT_TRUTH: it paces, the gyro does not,
+// and the grace is half a truth period.
+TEST(RealtimePacing, TruthEstimatorIsPacedByAttTruth) {
+  const ControllerConfig c =
+      controllerConfigFromScenario(Scenario::load("", {"controller.estimator=truth"}));
+  ASSERT_EQ(c.truth.period(), 10 * kMs);
+  RealtimePacing p(c);
+  EXPECT_DOUBLE_EQ(p.graceSeconds(), 0.005);
+  p.onInput(0, false, 0.0);  // GYRO of t = 0
+  EXPECT_FALSE(p.take(0.0049).has_value());
+  p.onInput(0, true, 0.0049);  // ATT_TRUTH of t = 0
+  EXPECT_EQ(p.take(0.0049), std::optional<SimMicros>(0));
 }
 
 // A controller's first control instant mid-run (a restart) takes only the scheduled command in
