@@ -58,6 +58,12 @@ def lockstep(csv_dir):
     return out
 
 
+def run_end(csv_dir):
+    """Simulation time of the dynamics' last ATT_TRUTH: the end of the run."""
+    truth = read(csv_dir, "ATT_TRUTH")
+    return truth[-1][1] if truth else float("inf")
+
+
 def realtime(csv_dirs, rates):
     out = {"runs": len(csv_dirs), "period_jitter_us": {}, "sensor_to_command_latency_us": {}}
     for channel, hz in rates.items():
@@ -67,9 +73,12 @@ def realtime(csv_dirs, rates):
             rows = read(csv_dir, channel)
             if len(rows) < 3:
                 continue
-            # Skip the first second: start-up (processes joining) is not the steady period.
+            # Skip the first second: start-up (processes joining) is not the steady period; and
+            # what comes after the dynamics' last truth: shut-down (the sensors then publish the
+            # stale samples due, late by design: a 24 ms "jitter" of GYRO in every run).
             t0 = rows[0][1]
-            rows = [r for r in rows if r[1] - t0 >= 1_000_000]
+            end = run_end(csv_dir)
+            rows = [r for r in rows if r[1] - t0 >= 1_000_000 and r[1] <= end]
             if len(rows) < 2:
                 continue
             jitter += [abs((b[0] - a[0]) - period_us) for a, b in zip(rows, rows[1:])]
@@ -85,11 +94,14 @@ def realtime(csv_dirs, rates):
         lat = []
         for csv_dir in csv_dirs:
             cmds = read(csv_dir, "ACTUATOR_CMD")
-            samples = sorted(u for u, _ in read(csv_dir, sensor))
+            end = run_end(csv_dir)
+            samples = sorted(u for u, t in read(csv_dir, sensor) if t <= end)
             if not samples or not cmds:
                 continue
             j = 0
-            for cu, _ in sorted(cmds):
+            for cu, ct in sorted(cmds):
+                if ct > end:
+                    continue
                 # The newest sensor sample published before this command.
                 while j + 1 < len(samples) and samples[j + 1] <= cu:
                     j += 1
