@@ -9,6 +9,7 @@
 
 #include "core/message_checks.hpp"
 #include "dynamics/dynamics_config.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace attsim::dynamics {
 namespace {
@@ -109,14 +110,13 @@ TEST(DynamicsConfig, CheckpointRoundTripRestoresTheRunBitForBit) {
   ASSERT_TRUE(original.setCommand(command));
   original.advance(1234);
 
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("attsim-ckpt-" + std::to_string(getpid())))
-          .string();
+  const std::filesystem::path dir = attsim_test::freshTempDir("attsim-ckpt-");
+  const std::string path = (dir / "checkpoint").string();
   Checkpoint checkpoint{original.state(), 1200000, 1250000};
   writeCheckpoint(path, checkpoint);
   EXPECT_FALSE(std::filesystem::exists(path + ".tmp")) << "temp file renamed away";
   const Checkpoint back = readCheckpoint(path);
-  std::filesystem::remove(path);
+  std::filesystem::remove_all(dir);
   EXPECT_EQ(back.active_command_valid_from, 1200000);
   EXPECT_EQ(back.last_command_instant_seen, 1250000);
 

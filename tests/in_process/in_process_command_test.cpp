@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/scenario.hpp"
+#include "tests/support/temp_dir.hpp"
 #include "tools/in_process/in_process_command.hpp"
 #include "tools/in_process/in_process_runner.hpp"
 
@@ -27,10 +28,7 @@ constexpr double kDurationS = 20.0;
 constexpr int kControlInstants = 401;  // t = 0, 0.05, ..., 20 s
 
 fs::path freshDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("attsim_in_process_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
+  return attsim_test::freshTempDir("attsim_in_process_" + name + "_") / "out";  // not there yet
 }
 
 std::vector<std::string> readLines(const fs::path& path) {
@@ -97,7 +95,7 @@ TEST(InProcessCommand, SummaryAndControlCsvAreTheRunnersResultForTheSameScenario
     for (int i = 0; i < 4; ++i) EXPECT_EQ(row[2 + i], r.q_true_ib.coeffs()[i]) << "row " << k;
     for (int i = 0; i < 3; ++i) EXPECT_EQ(row[9 + i], r.pointing_error_b[i]) << "row " << k;
   }
-  fs::remove_all(dir);
+  fs::remove_all(dir.parent_path());
 }
 
 TEST(InProcessCommand, BadSetFailsWithTheConfigExitCodeNamingTheKey) {

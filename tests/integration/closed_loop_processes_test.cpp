@@ -33,6 +33,7 @@
 #include "core/scenario.hpp"
 #include "core/sim_time.hpp"
 #include "logger/log_file.hpp"
+#include "tests/support/temp_dir.hpp"
 #include "tools/in_process/in_process_runner.hpp"
 
 namespace attsim {
@@ -100,7 +101,8 @@ controller:
 )";
 
 TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTrackerSigma) {
-  const std::string path = "/tmp/closed_loop_processes_" + std::to_string(getpid()) + ".yaml";
+  const std::filesystem::path dir = attsim_test::freshTempDir("attsim_closed_loop_processes_");
+  const std::string path = (dir / "scenario.yaml").string();
   {
     std::ofstream f(path);
     f << kScenarioYaml;
@@ -110,7 +112,7 @@ TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTracke
   const SimMicros control_period =
       RateSchedule::fromHz(scenario.getDouble("controller.rate_hz"), "c").period();
 
-  const std::string log_path = "/tmp/closed_loop_processes_" + std::to_string(getpid()) + ".lcm";
+  const std::string log_path = (dir / "log.lcm").string();
   for (const std::string& part : logger::logPartPaths(log_path)) std::remove(part.c_str());
 
   // Watches HEARTBEAT only: every process is up (subscribed and spinning) before the dynamics
@@ -192,7 +194,7 @@ TEST(ClosedLoopProcesses, LockstepHoldThroughRealProcessesPointsWithinStarTracke
       }
     }
   }
-  for (const std::string& part : logger::logPartPaths(log_path)) std::remove(part.c_str());
+  std::filesystem::remove_all(dir);
 
   // Lockstep: the controller acts at every control instant k·T, 0 <= k·T <= duration (the last
   // one at the final truth instant too), exactly once, and the log holds every command.

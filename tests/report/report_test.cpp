@@ -19,6 +19,7 @@
 #include "core/scenario.hpp"
 #include "logger/log_file.hpp"
 #include "tests/support/child_process.hpp"
+#include "tests/support/temp_dir.hpp"
 #include "tools/report_builder.hpp"
 
 namespace fs = std::filesystem;
@@ -72,11 +73,7 @@ void expectValidPng(const fs::path& path, std::uintmax_t min_bytes) {
 using attsim_test::runChild;
 
 fs::path freshDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("attsim_report_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return attsim_test::freshTempDir("attsim_report_" + name + "_");
 }
 
 class ReportFromRun : public ::testing::Test {

@@ -26,6 +26,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/temp_dir.hpp"
+
 namespace attsim_test {
 
 namespace fs = std::filesystem;
@@ -141,11 +143,7 @@ class WorkDirTest : public ::testing::Test {
 
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string templ =
-        (fs::temp_directory_path() / (work_prefix_ + std::string(info->name()) + "_XXXXXX"))
-            .string();
-    ASSERT_NE(::mkdtemp(templ.data()), nullptr) << templ << ": " << std::strerror(errno);
-    work_ = templ;
+    work_ = freshTempDir(work_prefix_ + std::string(info->name()) + "_");
   }
   void TearDown() override {
     if (!HasFailure()) fs::remove_all(work_);

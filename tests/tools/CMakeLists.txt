@@ -82,6 +82,7 @@ attsim_add_netns_test(NAME RunCommand.LiveSlewCommandReachesAnIsolatedRunByItsRu
 # attsim run --realtime-priority / --timer-slack-ns (owner: rt).
 add_executable(run_realtime_priority_tests run_realtime_priority_test.cpp)
 target_link_libraries(run_realtime_priority_tests PRIVATE GTest::gtest_main attsim_warnings)
+target_include_directories(run_realtime_priority_tests PRIVATE ${PROJECT_SOURCE_DIR})  # tests/support
 target_compile_definitions(run_realtime_priority_tests PRIVATE
   ATTSIM_BINARY="$<TARGET_FILE:attsim>")
 add_dependencies(run_realtime_priority_tests attsim attsim-dynamics attsim-gyro

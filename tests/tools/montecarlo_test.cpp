@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "core/scenario.hpp"
+#include "tests/support/temp_dir.hpp"
 #include "tools/in_process/in_process_runner.hpp"
 
 namespace attsim::montecarlo {
@@ -192,8 +193,7 @@ std::string readFile(const std::filesystem::path& p) {
 // The CLI end to end: two shards + merge equal the unsharded CSV written by the command.
 TEST(MonteCarloCommand, ShardsMergedByTheCommandEqualTheUnshardedCsv) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / ("attsim_mc_test_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+  const fs::path dir = attsim_test::freshTempDir("attsim_mc_test_");
   const std::string base = std::string(ATTSIM_BINARY) +
                            " montecarlo --runs 3 --duration 10 --seed 5 --threads 2"
                            " --vary 'sensors.star_tracker.sigma_cross_arcsec=uniform(2,8)'"

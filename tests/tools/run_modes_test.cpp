@@ -26,6 +26,7 @@
 #include "attsim/attitude_truth_t.hpp"
 #include "core/network_namespace.hpp"
 #include "core/quaternion.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -111,10 +112,7 @@ class RunModesTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    work_ = fs::temp_directory_path() /
-            ("attsim_run_modes_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(work_);
-    fs::create_directories(work_);
+    work_ = attsim_test::freshTempDir("attsim_run_modes_" + std::string(info->name()) + "_");
   }
   void TearDown() override {
     if (!HasFailure()) fs::remove_all(work_);
