@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -18,6 +19,8 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
@@ -34,10 +37,7 @@ int runShell(const std::string& command, std::string* output) {
 }
 
 fs::path freshDir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("attsim_rtprio_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(dir);
-  return dir;
+  return attsim_test::freshTempDir("attsim_rtprio_" + name + "_") / "run";  // not there yet
 }
 
 std::string readFile(const fs::path& path) {
@@ -72,9 +72,9 @@ bool readThreadSched(const fs::path& stat_path, ThreadSched* out) {
   return true;
 }
 
-// Every thread of every attsim process now: comm -> the threads' (policy, priority) pairs.
-std::map<std::string, std::set<std::pair<int, int>>> attsimThreads() {
-  std::map<std::string, std::set<std::pair<int, int>>> found;
+// Every thread of every attsim process now: its /proc path -> its scheduling.
+std::map<std::string, ThreadSched> attsimThreads() {
+  std::map<std::string, ThreadSched> found;
   for (const auto& proc : fs::directory_iterator("/proc")) {
     const std::string pid = proc.path().filename();
     if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
@@ -82,10 +82,8 @@ std::map<std::string, std::set<std::pair<int, int>>> attsimThreads() {
     for (const auto& task : fs::directory_iterator(proc.path() / "task", error)) {
       ThreadSched sched;
       if (!readThreadSched(task.path() / "stat", &sched)) continue;
-      if (sched.comm.rfind("attsim", 0) != 0) continue;
-      std::string name = sched.comm;
       // The launcher's own name is "attsim"; LCM's thread keeps its process's comm.
-      found[name].insert({sched.policy, sched.rt_priority});
+      if (sched.comm.rfind("attsim", 0) == 0) found[task.path().string()] = sched;
     }
   }
   return found;
@@ -119,6 +117,7 @@ TEST(RunRealtimePriority, RefusedForLockstepAndOutOfRangeBeforeAnythingStarts) {
       << output;
   EXPECT_NE(output.find("got 100"), std::string::npos) << output;
   EXPECT_FALSE(fs::exists(dir)) << "nothing may be created for a refused option";
+  fs::remove_all(dir.parent_path());
 }
 
 TEST(RunRealtimePriority, EveryThreadOfEveryProcessRunsAtSchedFifo) {
@@ -130,21 +129,26 @@ TEST(RunRealtimePriority, EveryThreadOfEveryProcessRunsAtSchedFifo) {
                               dir.string();
   std::string output;
   int status = -1;
-  std::thread run([&] { status = runShell(command, &output); });
-  // Sample while the five processes run (they are up within ~1 s; the run lasts 4 s).
-  std::map<std::string, std::set<std::pair<int, int>>> seen;
-  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  const std::set<std::string> wanted{"attsim-dynamics", "attsim-gyro", "attsim-star-tra",
-                                     "attsim-controll", "attsim-logger"};
-  while (std::chrono::steady_clock::now() < give_up) {
-    for (const auto& [name, scheds] : attsimThreads())
-      seen[name].insert(scheds.begin(), scheds.end());
-    bool all = true;
-    for (const std::string& name : wanted) all = all && seen.count(name) != 0;
-    if (all) break;
+  std::atomic<bool> done{false};
+  std::thread run([&] {
+    status = runShell(command, &output);
+    done = true;
+  });
+  // Sample every thread until the run ends (the processes are up within ~1 s; it lasts 4 s),
+  // keeping each thread's newest state: a thread seen in the instant between its exec and its
+  // process applying its scheduling (the dynamics raises itself by one right after reading the
+  // scenario; seen at 3 once on a loaded machine) is judged by what it settled at.
+  std::map<std::string, ThreadSched> threads;
+  while (!done) {
+    for (const auto& [path, sched] : attsimThreads()) threads[path] = sched;
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   run.join();
+  std::map<std::string, std::set<std::pair<int, int>>> seen;  // comm -> (policy, priority)
+  for (const auto& [path, sched] : threads)
+    seen[sched.comm].insert({sched.policy, sched.rt_priority});
+  const std::set<std::string> wanted{"attsim-dynamics", "attsim-gyro", "attsim-star-tra",
+                                     "attsim-controll", "attsim-logger"};
   EXPECT_EQ(status, 0) << output;
   EXPECT_NE(output.find("processes start with SCHED_FIFO priority 3, timer slack"),
             std::string::npos)
@@ -158,7 +162,7 @@ TEST(RunRealtimePriority, EveryThreadOfEveryProcessRunsAtSchedFifo) {
   }
   EXPECT_NE(readFile(dir / "dynamics.log").find("SCHED_FIFO priority 4"), std::string::npos)
       << readFile(dir / "dynamics.log");
-  fs::remove_all(dir);
+  fs::remove_all(dir.parent_path());
 }
 
 }  // namespace
