@@ -656,7 +656,7 @@ std::vector<std::string> LockstepInputQueue::missingBy(SimMicros t_c) const {
 RealtimePacing::RealtimePacing(const ControllerConfig& config)
     : config_(config),
       grace_s_(0.5 * (config.estimator == EstimatorKind::kTruth ? config.truth.periodSeconds()
-                                                               : config.gyro.periodSeconds())) {}
+                                                                : config.gyro.periodSeconds())) {}
 
 void RealtimePacing::onInput(SimMicros sim_utime, bool paces, double now_s) {
   latest_input_ = std::max(latest_input_, sim_utime);

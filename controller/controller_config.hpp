@@ -316,8 +316,8 @@ class RealtimePacing {
   bool paced(SimMicros t_c) const;
   ControllerConfig config_;
   double grace_s_ = 0.0;
-  SimMicros next_control_ = -1;  // -1: no input yet
-  SimMicros latest_input_ = -1;  // newest sim time any input reached
+  SimMicros next_control_ = -1;   // -1: no input yet
+  SimMicros latest_input_ = -1;   // newest sim time any input reached
   SimMicros latest_pacing_ = -1;  // newest sim time of the pacing input
   double due_since_s_ = -1.0;     // wall time an input first reached next_control_ (-1: not yet)
 };

@@ -497,7 +497,7 @@ TEST(RealtimePacing, ActsOnAnInstantWhenItsGyroSampleArrivesNotOnAStarTrackerOfT
   EXPECT_FALSE(p.take(0.04).has_value());  // 50 ms not reached
   p.onInput(50 * kMs, false, 1.0);         // STAR_TRACKER of 50 ms first
   EXPECT_FALSE(p.take(1.0).has_value());
-  EXPECT_DOUBLE_EQ(p.waitBudget(1.001, 0.002), 0.002);  // the receive wait is not cut short...
+  EXPECT_DOUBLE_EQ(p.waitBudget(1.001, 0.002), 0.002);    // the receive wait is not cut short...
   EXPECT_NEAR(p.waitBudget(1.004, 0.002), 0.001, 1e-12);  // ...until the grace is ending
   EXPECT_FALSE(p.take(1.0049).has_value());
   p.onInput(50 * kMs, true, 1.0049);  // its GYRO, within the grace
@@ -524,7 +524,7 @@ TEST(RealtimePacing, ActsWithoutTheGyroSampleAfterTheGraceAndOnALaterSampleAtOnc
   EXPECT_EQ(p.take(3.0051), std::optional<SimMicros>(150 * kMs));
   EXPECT_EQ(p.take(3.0051), std::optional<SimMicros>(200 * kMs));
   EXPECT_FALSE(p.take(10.0).has_value());  // 250 ms not reached
-  p.onInput(260 * kMs, true, 4.0);  // the gyro back; its 250 ms sample was lost
+  p.onInput(260 * kMs, true, 4.0);         // the gyro back; its 250 ms sample was lost
   EXPECT_EQ(p.take(4.0), std::optional<SimMicros>(250 * kMs));
 }
 

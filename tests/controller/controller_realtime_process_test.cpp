@@ -31,9 +31,9 @@ namespace attsim {
 namespace {
 
 constexpr const char* kUrl = "udpm://239.255.76.67:7667?ttl=0";  // TTL 0, private namespace
-constexpr double kStartTimeoutS = 10.0;    // [s] first heartbeat (loaded machine)
-constexpr double kAnswerTimeoutS = 10.0;   // [s] for the last command (loaded machine)
-constexpr SimMicros kGyroPeriodUs = 10'000;    // default sensors.gyro.rate_hz = 100
+constexpr double kStartTimeoutS = 10.0;         // [s] first heartbeat (loaded machine)
+constexpr double kAnswerTimeoutS = 10.0;        // [s] for the last command (loaded machine)
+constexpr SimMicros kGyroPeriodUs = 10'000;     // default sensors.gyro.rate_hz = 100
 constexpr SimMicros kControlPeriodUs = 50'000;  // default controller.rate_hz = 20
 constexpr SimMicros kStarPeriodUs = 200'000;    // default sensors.star_tracker.rate_hz = 5
 constexpr double kGraceS = 0.005;               // half a gyro period (RealtimePacing)
@@ -110,8 +110,8 @@ TEST(ControllerRealtime, CommandWaitsForTheGyroSampleOfItsInstantAndNoLongerThan
         heard = heard || msg.process == "attsim-controller";
       },
       SubscribeOptions{});
-  Child controller({ATTSIM_CONTROLLER_PROGRAM, "--lcm-url", kUrl, "--clock", "realtime",
-                    "--log-level", "warn"});
+  Child controller(
+      {ATTSIM_CONTROLLER_PROGRAM, "--lcm-url", kUrl, "--clock", "realtime", "--log-level", "warn"});
   ASSERT_TRUE(node.spinUntil([&] { return heard; }, kStartTimeoutS));
 
   // Wall time (header.utime clock) just before each GYRO / STAR_TRACKER publication.
@@ -148,10 +148,11 @@ TEST(ControllerRealtime, CommandWaitsForTheGyroSampleOfItsInstantAndNoLongerThan
     if (star_sent.count(t_c)) ++star_first_instants;
   }
   EXPECT_EQ(star_first_instants, static_cast<int>(kEndUs / kStarPeriodUs));  // 0.2 .. 2 s but 1 s
-  std::printf("%zu instants commanded; the command of %lld us went out %.1f ms after its "
-              "STAR_TRACKER without a gyro sample\n",
-              commands.size(), static_cast<long long>(kWithheldUs),
-              1e-3 * static_cast<double>(commands[kWithheldUs][0] - star_sent[kWithheldUs]));
+  std::printf(
+      "%zu instants commanded; the command of %lld us went out %.1f ms after its "
+      "STAR_TRACKER without a gyro sample\n",
+      commands.size(), static_cast<long long>(kWithheldUs),
+      1e-3 * static_cast<double>(commands[kWithheldUs][0] - star_sent[kWithheldUs]));
 }
 
 }  // namespace
