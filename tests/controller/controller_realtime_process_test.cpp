@@ -9,8 +9,6 @@
 //    longer: the command goes out without it.
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cstdio>
 #include <map>
@@ -26,6 +24,8 @@
 #include "core/lcm_node.hpp"
 #include "core/network_namespace.hpp"
 #include "core/sim_time.hpp"
+#include "tests/support/child_process.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace attsim {
 namespace {
@@ -41,31 +41,6 @@ constexpr double kStarFirstLeadS = 0.001;       // [s] STAR_TRACKER of t_c publi
 constexpr SimMicros kWithheldUs = 1'000'000;    // the GYRO of this control instant never comes
 constexpr double kWithheldForS = 0.5;           // [s] before the next GYRO is published
 constexpr SimMicros kEndUs = 2'000'000;         // [us] 2 s of simulated inputs
-
-class Child {
- public:
-  explicit Child(std::vector<std::string> argv) {
-    pid_ = fork();
-    if (pid_ == 0) {
-      std::vector<char*> args;
-      for (auto& arg : argv) args.push_back(arg.data());
-      args.push_back(nullptr);
-      execv(args[0], args.data());
-      _exit(127);
-    }
-  }
-  ~Child() {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-
- private:
-  pid_t pid_ = -1;
-};
 
 gyro_t gyroAt(SimMicros t) {
   gyro_t msg{};
@@ -110,9 +85,16 @@ TEST(ControllerRealtime, CommandWaitsForTheGyroSampleOfItsInstantAndNoLongerThan
         heard = heard || msg.process == "attsim-controller";
       },
       SubscribeOptions{});
-  Child controller(
-      {ATTSIM_CONTROLLER_PROGRAM, "--lcm-url", kUrl, "--clock", "realtime", "--log-level", "warn"});
-  ASSERT_TRUE(node.spinUntil([&] { return heard; }, kStartTimeoutS));
+  const std::filesystem::path dir = attsim_test::freshTempDir("attsim_controller_realtime_");
+  const std::filesystem::path log = dir / "controller.log";
+  const pid_t controller = attsim_test::startChild(
+      {ATTSIM_CONTROLLER_PROGRAM, "--lcm-url", kUrl, "--clock", "realtime", "--log-level", "warn"},
+      log, log);
+  if (!node.spinUntil([&] { return heard; }, kStartTimeoutS)) {
+    ::kill(controller, SIGKILL);
+    attsim_test::waitExit(controller, kAnswerTimeoutS);
+    FAIL() << "no heartbeat from attsim-controller: " << attsim_test::readFile(log);
+  }
 
   // Wall time (header.utime clock) just before each GYRO / STAR_TRACKER publication.
   std::map<SimMicros, std::int64_t> gyro_sent, star_sent;
@@ -132,6 +114,8 @@ TEST(ControllerRealtime, CommandWaitsForTheGyroSampleOfItsInstantAndNoLongerThan
   const SimMicros last = (kEndUs / kControlPeriodUs) * kControlPeriodUs;
   EXPECT_TRUE(node.spinUntil([&] { return commands.count(last) > 0; }, kAnswerTimeoutS))
       << "no ACTUATOR_CMD of t = " << last << " us";
+  ::kill(controller, SIGTERM);
+  EXPECT_EQ(attsim_test::waitExit(controller, kAnswerTimeoutS), 0) << attsim_test::readFile(log);
 
   int star_first_instants = 0;
   for (SimMicros t_c = 0; t_c <= last; t_c += kControlPeriodUs) {
