@@ -131,6 +131,12 @@ DynamicsProcessParams dynamicsProcessParamsFromScenario(const Scenario& scenario
 
 attitude_truth_t truthToMessage(const Truth& truth) {
   attitude_truth_t msg{};
+  truthToMessage(truth, msg);
+  return msg;
+}
+
+void truthToMessage(const Truth& truth, attitude_truth_t& msg) {
+  msg.header = header_t{};
   msg.header.sim_utime = truth.time_us;
   const Vec4& q = truth.q_ib.coeffs();  // scalar-last storage, canonical (q4 >= 0)
   for (int i = 0; i < 4; ++i) msg.q_ib[i] = q[i];
@@ -149,11 +155,12 @@ attitude_truth_t truthToMessage(const Truth& truth) {
   msg.wheel_speed = truth.wheel_speed;
   msg.wheel_torque = truth.wheel_torque;
   msg.kinetic_energy = truth.kinetic_energy;
-  return msg;
 }
 
-std::string commandFromMessage(const actuator_command_t& message, const Params& params,
-                               ActuatorCommand* command) {
+namespace {
+
+// Why an ACTUATOR_CMD is unusable (commandFromMessage), "" when it is usable.
+std::string commandProblem(const actuator_command_t& message, const Params& params) {
   const double bound = params.max_command_magnitude;
   auto check = [bound](double value, const std::string& name) -> std::string {
     if (!std::isfinite(value)) return name + ": not finite";
@@ -181,6 +188,33 @@ std::string commandFromMessage(const actuator_command_t& message, const Params& 
     if (!why.empty()) return why;
   }
   if (message.valid_from_sim_utime < 0) return "valid_from_sim_utime: negative";
+  return std::string();
+}
+
+// commandProblem(message, params).empty() without building any text (one command per control
+// instant): the same conditions, in the same order.
+bool commandUsable(const actuator_command_t& message, const Params& params) {
+  const double bound = params.max_command_magnitude;
+  auto usable = [bound](double value) { return std::isfinite(value) && !(std::fabs(value) > bound); };
+  for (int i = 0; i < 3; ++i) {
+    if (!usable(message.torque_b[i])) return false;
+  }
+  if (message.num_wheels < 0 ||
+      static_cast<std::size_t>(message.num_wheels) != message.wheel_torque.size() ||
+      static_cast<std::size_t>(message.num_wheels) != params.wheels.size()) {
+    return false;
+  }
+  for (const double value : message.wheel_torque) {
+    if (!usable(value)) return false;
+  }
+  return message.valid_from_sim_utime >= 0;
+}
+
+}  // namespace
+
+std::string commandFromMessage(const actuator_command_t& message, const Params& params,
+                               ActuatorCommand* command) {
+  if (!commandUsable(message, params)) return commandProblem(message, params);
   command->torque_b = Vec3(message.torque_b[0], message.torque_b[1], message.torque_b[2]);
   command->wheel_torque = message.wheel_torque;
   return std::string();

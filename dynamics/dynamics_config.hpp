@@ -44,6 +44,9 @@ DynamicsProcessParams dynamicsProcessParamsFromScenario(const Scenario& scenario
 // Truth -> ATT_TRUTH payload. header.sim_utime = truth.time_us; utime/seq/publisher_id are the
 // node's. Quaternion canonical (q4 >= 0, Truth already is). Wheel vectors sized num_wheels.
 attitude_truth_t truthToMessage(const Truth& truth);
+// The same into `msg`, every field overwritten (the in-process runner reuses one message, so its
+// wheel vectors keep their capacity: no allocation per truth instant).
+void truthToMessage(const Truth& truth, attitude_truth_t& msg);
 
 // ACTUATOR_CMD -> model input. Returns "" and fills *command when the message is usable, else a
 // one-line reason naming the field: non-finite values, wrong array length, a wheel count that is

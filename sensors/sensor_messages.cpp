@@ -117,6 +117,13 @@ gyro_t GyroSampler::invalidSample(SimMicros sim_utime, std::int32_t status) cons
 
 std::vector<gyro_t> GyroSampler::onTruth(SimMicros sim_utime, const std::optional<Vec3>& theta_b) {
   std::vector<gyro_t> out;
+  onTruth(sim_utime, theta_b, out);
+  return out;
+}
+
+void GyroSampler::onTruth(SimMicros sim_utime, const std::optional<Vec3>& theta_b,
+                          std::vector<gyro_t>& out) {
+  out.clear();
   if (!started_) {
     // Start (t = 0, or mid-run after a restart): owe nothing before the first truth seen.
     started_ = true;
@@ -127,11 +134,11 @@ std::vector<gyro_t> GyroSampler::onTruth(SimMicros sim_utime, const std::optiona
     out.push_back(invalidSample(nextSampleSimUtime(), GyroStatus::kTruthStale));
     ++next_index_;
   }
-  if (nextSampleSimUtime() != sim_utime) return out;  // not a gyro instant, or already acted on
+  if (nextSampleSimUtime() != sim_utime) return;  // not a gyro instant, or already acted on
   ++next_index_;
   if (!theta_b) {
     out.push_back(invalidSample(sim_utime, GyroStatus::kTruthInvalid));
-    return out;
+    return;
   }
   if (!reference_sim_utime_) {
     // First good truth: it is only the angle reference (no interval yet).
@@ -141,7 +148,7 @@ std::vector<gyro_t> GyroSampler::onTruth(SimMicros sim_utime, const std::optiona
     first.valid = false;
     first.interval_s = 0.0;
     out.push_back(gyroSampleToMessage(first, sim_utime));
-    return out;
+    return;
   }
   // The increment since the last good truth is exact whatever happened in between (theta_b is a
   // running integral), so one sample over the whole span keeps the summed angle right.
@@ -149,7 +156,6 @@ std::vector<gyro_t> GyroSampler::onTruth(SimMicros sim_utime, const std::optiona
   const GyroSample sample = model_.sample(*theta_b, dt_s);
   reference_sim_utime_ = sim_utime;
   out.push_back(gyroSampleToMessage(sample, sim_utime));
-  return out;
 }
 
 std::vector<gyro_t> GyroSampler::onStale(SimMicros until_sim_utime) {
@@ -194,17 +200,23 @@ void StarTrackerSampler::expose(SimMicros exposure_sim_utime, const attitude_tru
   pending_.push_back(starTrackerSampleToMessage(sample, publishSimUtime(exposure_sim_utime)));
 }
 
-std::vector<star_tracker_t> StarTrackerSampler::flush(SimMicros sim_utime) {
-  std::vector<star_tracker_t> out;
+void StarTrackerSampler::flush(SimMicros sim_utime, std::vector<star_tracker_t>& out) {
   while (!pending_.empty() && pending_.front().header.sim_utime <= sim_utime) {
     out.push_back(pending_.front());
     pending_.pop_front();
   }
-  return out;
 }
 
 std::vector<star_tracker_t> StarTrackerSampler::onTruth(SimMicros sim_utime,
                                                         const attitude_truth_t* truth) {
+  std::vector<star_tracker_t> out;
+  onTruth(sim_utime, truth, out);
+  return out;
+}
+
+void StarTrackerSampler::onTruth(SimMicros sim_utime, const attitude_truth_t* truth,
+                                 std::vector<star_tracker_t>& out) {
+  out.clear();
   if (!started_) {
     started_ = true;
     next_index_ = tracker_.nextAtOrAfter(sim_utime) / tracker_.period();
@@ -217,7 +229,7 @@ std::vector<star_tracker_t> StarTrackerSampler::onTruth(SimMicros sim_utime,
     expose(sim_utime, truth);
     ++next_index_;
   }
-  return flush(sim_utime);
+  flush(sim_utime, out);
 }
 
 std::vector<star_tracker_t> StarTrackerSampler::onStale(SimMicros until_sim_utime) {
@@ -226,7 +238,9 @@ std::vector<star_tracker_t> StarTrackerSampler::onStale(SimMicros until_sim_utim
     expose(nextExposureSimUtime(), nullptr);
     ++next_index_;
   }
-  return flush(until_sim_utime);
+  std::vector<star_tracker_t> out;
+  flush(until_sim_utime, out);
+  return out;
 }
 
 }  // namespace attsim

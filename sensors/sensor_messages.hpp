@@ -73,6 +73,8 @@ class GyroSampler {
   // sim_utime must still be a truth instant). Returns the GYRO messages due, in time order.
   // Truth older than what was already acted on is ignored.
   std::vector<gyro_t> onTruth(SimMicros sim_utime, const std::optional<Vec3>& theta_b);
+  // The same into `out` (cleared first; its capacity is reused: no allocation per instant).
+  void onTruth(SimMicros sim_utime, const std::optional<Vec3>& theta_b, std::vector<gyro_t>& out);
   // Realtime, truth stale: every gyro instant <= until_sim_utime not yet published, as invalid
   // STATUS_TRUTH_STALE samples.
   std::vector<gyro_t> onStale(SimMicros until_sim_utime);
@@ -103,6 +105,8 @@ class StarTrackerSampler {
   // As GyroSampler::onTruth; truth is nullptr when the message was rejected. Returns the
   // STAR_TRACKER messages whose publication instant is <= sim_utime, in time order.
   std::vector<star_tracker_t> onTruth(SimMicros sim_utime, const attitude_truth_t* truth);
+  // The same into `out` (cleared first; its capacity is reused: no allocation per instant).
+  void onTruth(SimMicros sim_utime, const attitude_truth_t* truth, std::vector<star_tracker_t>& out);
   // Realtime, truth stale: exposures <= until_sim_utime become invalid samples, and every pending
   // sample due by until_sim_utime is returned.
   std::vector<star_tracker_t> onStale(SimMicros until_sim_utime);
@@ -115,7 +119,7 @@ class StarTrackerSampler {
 
  private:
   void expose(SimMicros exposure_sim_utime, const attitude_truth_t* truth);
-  std::vector<star_tracker_t> flush(SimMicros sim_utime);
+  void flush(SimMicros sim_utime, std::vector<star_tracker_t>& out);  // appends
 
   StarTrackerModel model_;
   RateSchedule truth_;

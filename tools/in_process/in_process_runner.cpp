@@ -41,17 +41,23 @@ InProcessResult runInProcess(const Scenario& scenario, const InProcessOptions& o
 
   const std::int64_t steps_per_truth = dyn.truth_period_us / dyn.model.stepUs();
   const SimMicros end_us = dyn.duration_us;
+  // Reused every instant (each is overwritten whole): their vectors keep their capacity, so the
+  // loop does not allocate for them.
+  attitude_truth_t truth_msg{};
+  std::vector<gyro_t> gyro_msgs;
+  std::vector<star_tracker_t> star_msgs;
+  dynamics::ActuatorCommand command;
   for (SimMicros t = 0; t <= end_us; t += dyn.truth_period_us) {
     const dynamics::Truth truth = model.truth();
-    const attitude_truth_t truth_msg = dynamics::truthToMessage(truth);
+    dynamics::truthToMessage(truth, truth_msg);
     const bool truth_ok = truthProblem(truth_msg, truth_schedule).empty();
     if (!truth_ok) ++result.messages_rejected;
 
     // Sensors act on this truth message; their outputs go to the controller in time order,
     // GYRO before STAR_TRACKER (both carry sim_utime t).
-    const std::vector<gyro_t> gyro_msgs =
-        gyro.onTruth(t, truth_ok ? std::optional<Vec3>(thetaFromTruth(truth_msg)) : std::nullopt);
-    const std::vector<star_tracker_t> star_msgs = star.onTruth(t, truth_ok ? &truth_msg : nullptr);
+    gyro.onTruth(t, truth_ok ? std::optional<Vec3>(thetaFromTruth(truth_msg)) : std::nullopt,
+                 gyro_msgs);
+    star.onTruth(t, truth_ok ? &truth_msg : nullptr, star_msgs);
     if (use_truth) {
       Quaternion q;
       Vec3 w;
@@ -78,7 +84,6 @@ InProcessResult runInProcess(const Scenario& scenario, const InProcessOptions& o
     if (controller_enabled && ctrl.control.isInstant(t)) {
       const ControlStepOutput out = controller.step(t);
       const actuator_command_t cmd_msg = actuatorCommandToMessage(out);
-      dynamics::ActuatorCommand command;
       if (dynamics::commandFromMessage(cmd_msg, dyn.model, &command).empty()) {
         model.setCommand(command);
       } else {
