@@ -471,7 +471,7 @@ std::string gyroIncrementFromMessage(const gyro_t& msg, const ControllerConfig& 
   out.delta_theta_b = Vec3(msg.delta_theta_b[0], msg.delta_theta_b[1], msg.delta_theta_b[2]);
   out.omega_b = Vec3(msg.omega_b[0], msg.omega_b[1], msg.omega_b[2]);
   out.valid = msg.valid;
-  return "";
+  return {};  // no text built for a usable message (one per gyro sample)
 }
 
 std::string starTrackerFromMessage(const star_tracker_t& msg, StarTrackerMeasurement& out) {
@@ -498,7 +498,7 @@ std::string starTrackerFromMessage(const star_tracker_t& msg, StarTrackerMeasure
   out.sigma_cross_rad = msg.sigma_cross_rad;
   out.sigma_roll_rad = msg.sigma_roll_rad;
   out.valid = msg.valid;
-  return "";
+  return {};
 }
 
 std::string truthFromMessage(const attitude_truth_t& msg, Quaternion& q_ib, Vec3& omega_b) {
@@ -508,7 +508,7 @@ std::string truthFromMessage(const attitude_truth_t& msg, Quaternion& q_ib, Vec3
   if (!unitQuaternion(msg.q_ib)) return "q_ib not a unit quaternion";
   q_ib = Quaternion::fromArray(msg.q_ib).normalized();
   omega_b = Vec3(msg.omega_b[0], msg.omega_b[1], msg.omega_b[2]);
-  return "";
+  return {};
 }
 
 std::string guidanceCommandFromMessage(const sim_command_t& msg, const ControllerConfig& config,

@@ -51,6 +51,7 @@ void MekfParams::validate() const {
 
 Mekf::Mekf(const MekfParams& params) : params_(params) {
   params_.validate();
+  history_window_us_ = toMicroseconds(params_.history_s);
 }
 
 Mat6 Mekf::transitionMatrix(const Vec3& delta_theta_hat_b, double dt_s) {
@@ -116,7 +117,11 @@ void Mekf::propagateState(FilterState& state, const Vec3& delta_theta_b, double 
   p.topLeftCorner<3, 3>() = m1 * a.transpose() + m2 * b.transpose();
   p.topRightCorner<3, 3>() = m2;
   p.bottomLeftCorner<3, 3>() = m2.transpose();
-  p += processNoise(dt_s, params_.gyro_arw, params_.gyro_rrw);
+  if (dt_s != noise_dt_s_) {
+    noise_ = processNoise(dt_s, params_.gyro_arw, params_.gyro_rrw);
+    noise_dt_s_ = dt_s;
+  }
+  p += noise_;
   symmetrise(state.covariance);
 }
 
@@ -200,7 +205,7 @@ MeasurementOutcome Mekf::initialiseAt(const StarTrackerMeasurement& m, Measureme
       (j < history_.size()) ? history_[j].sample.omega_b : current().omega_measured_b;
   FilterState state = initialState(m);
   state.omega_measured_b = omega_measured_b;
-  std::deque<HistoryEntry> replayed;
+  HistoryRing replayed;
   for (std::size_t k = j; k < history_.size(); ++k) {
     GyroIncrement sample = history_[k].sample;
     const std::int64_t dt_us = std::max<std::int64_t>(1, toMicroseconds(sample.dt_s));
@@ -258,7 +263,7 @@ MeasurementOutcome Mekf::rollBackAndUpdate(const StarTrackerMeasurement& m) {
     if (!applyEvent(state)) return MeasurementOutcome::kRejectedOutlier;
   }
   const FilterState anchor = state;
-  std::deque<HistoryEntry> replayed;
+  std::vector<HistoryEntry> replayed;
   for (std::size_t k = j; k < history_.size(); ++k) {
     const GyroIncrement& sample = history_[k].sample;
     while (e < events.size() && events[e].exposure_sim_utime <= sample.sim_utime) {
@@ -330,9 +335,8 @@ void Mekf::requestReinitialisation() {
 }
 
 void Mekf::trimHistory() {
-  const std::int64_t window_us = toMicroseconds(params_.history_s);
   const std::int64_t now = current().sim_utime;
-  while (history_.size() > 1 && history_.front().sample.sim_utime < now - window_us) {
+  while (history_.size() > 1 && history_.front().sample.sim_utime < now - history_window_us_) {
     base_ = history_.front().after;
     history_.pop_front();
   }

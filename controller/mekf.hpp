@@ -17,6 +17,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <vector>
 
 #include "controller/estimator_types.hpp"
 #include "core/quaternion.hpp"
@@ -112,6 +113,45 @@ class Mekf {
   };
   enum class ApplyResult { kAccepted, kRejected };
 
+  // A FIFO of entries in one buffer that only grows: push_back/pop_front allocate nothing once it
+  // holds a history window (std::deque allocates a node per HistoryEntry, ~460 B, and frees it on
+  // pop: one malloc/free per gyro sample).
+  class HistoryRing {
+   public:
+    std::size_t size() const { return size_; }
+    bool empty() const { return size_ == 0; }
+    HistoryEntry& operator[](std::size_t i) { return buffer_[(head_ + i) & (buffer_.size() - 1)]; }
+    const HistoryEntry& operator[](std::size_t i) const {
+      return buffer_[(head_ + i) & (buffer_.size() - 1)];
+    }
+    HistoryEntry& front() { return (*this)[0]; }
+    const HistoryEntry& front() const { return (*this)[0]; }
+    HistoryEntry& back() { return (*this)[size_ - 1]; }
+    const HistoryEntry& back() const { return (*this)[size_ - 1]; }
+    void push_back(const HistoryEntry& entry) {
+      if (size_ == buffer_.size()) {
+        // Capacity a power of two (index by mask), doubled; `entry` may be one of ours.
+        std::vector<HistoryEntry> bigger(buffer_.empty() ? 16 : 2 * buffer_.size());
+        for (std::size_t i = 0; i < size_; ++i) bigger[i] = (*this)[i];
+        bigger[size_] = entry;
+        buffer_.swap(bigger);
+        head_ = 0;
+      } else {
+        (*this)[size_] = entry;
+      }
+      ++size_;
+    }
+    void pop_front() {
+      head_ = (head_ + 1) & (buffer_.size() - 1);
+      --size_;
+    }
+
+   private:
+    std::vector<HistoryEntry> buffer_;
+    std::size_t head_ = 0;
+    std::size_t size_ = 0;
+  };
+
   const FilterState& current() const { return history_.empty() ? base_ : history_.back().after; }
   void propagateState(FilterState& state, const Vec3& delta_theta_b, double dt_s,
                       std::int64_t end_utime) const;
@@ -128,7 +168,11 @@ class Mekf {
   MekfParams params_;
   FilterState base_;  // checkpoint before the oldest retained sample
   bool has_time_ = false;
-  std::deque<HistoryEntry> history_;
+  std::int64_t history_window_us_ = 0;  // toMicroseconds(params_.history_s), set on construction
+  HistoryRing history_;
+  // processNoise(noise_dt_s_, params_.gyro_arw, params_.gyro_rrw): the same dt every gyro sample.
+  mutable double noise_dt_s_ = -1.0;
+  mutable Mat6 noise_ = Mat6::Zero();
   std::deque<StarTrackerMeasurement> accepted_in_window_;  // for re-application after a rollback
   std::deque<StarTrackerMeasurement> pending_;             // exposed after the latest gyro sample
   bool reinitialise_requested_ = false;
