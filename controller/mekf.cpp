@@ -368,9 +368,12 @@ void Mekf::propagate(const GyroIncrement& sample) {
     s.omega_b = current().omega_measured_b;
     s.delta_theta_b = s.omega_b * s.dt_s;
   }
-  FilterState state = current();
-  propagatePartial(state, s, s.sim_utime);
-  history_.push_back({s, state});
+  // The new entry starts as a copy of the current state and is propagated in place.
+  const bool from_base = history_.empty();
+  HistoryEntry& entry = history_.push_back_slot();
+  entry.sample = s;
+  entry.after = from_base ? base_ : history_[history_.size() - 2].after;
+  propagatePartial(entry.after, s, s.sim_utime);
   trimHistory();
   processPending();
 }

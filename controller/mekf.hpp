@@ -141,6 +141,17 @@ class Mekf {
       }
       ++size_;
     }
+    // Appends a slot (its old contents, or default-constructed) and returns it: filled in place,
+    // no HistoryEntry temporary to copy. References into the ring are invalid afterwards.
+    HistoryEntry& push_back_slot() {
+      if (size_ == buffer_.size()) {
+        std::vector<HistoryEntry> bigger(buffer_.empty() ? 16 : 2 * buffer_.size());
+        for (std::size_t i = 0; i < size_; ++i) bigger[i] = (*this)[i];
+        buffer_.swap(bigger);
+        head_ = 0;
+      }
+      return (*this)[size_++];
+    }
     void pop_front() {
       head_ = (head_ + 1) & (buffer_.size() - 1);
       --size_;

@@ -105,7 +105,7 @@ class StructureTest {
   template <class Integer>
   void value(const char*, const Integer&) {}
   void value(const char*, const double& x) {
-    if ((aspects_ & kFinite) && !std::isfinite(x)) ok_ = false;
+    if (aspects_ & kFinite) not_finite_ += x * 0.0;
   }
   void value(const char*, const std::string& text) {
     if ((aspects_ & kStrings) && (text.find('\0') != std::string::npos || !isValidUtf8(text)))
@@ -113,9 +113,7 @@ class StructureTest {
   }
   void array(const char*, const double* x, int n) {
     if (!(aspects_ & kFinite)) return;
-    for (int i = 0; i < n; ++i) {
-      if (!std::isfinite(x[i])) ok_ = false;
-    }
+    for (int i = 0; i < n; ++i) not_finite_ += x[i] * 0.0;
   }
   void vector(const char*, const std::vector<double>& x, const char*, int declared_length) {
     if ((aspects_ & kSizes) &&
@@ -128,11 +126,14 @@ class StructureTest {
     array(nullptr, x.data(), static_cast<int>(n));
   }
 
-  bool ok() const { return ok_; }
+  bool ok() const { return ok_ && not_finite_ == 0.0; }
 
  private:
   unsigned aspects_;
   bool ok_ = true;
+  // Sum of x * 0 over the doubles checked: x * 0 is +-0 for a finite x and NaN for +-inf or NaN,
+  // so the sum stays 0 unless one of them is not finite (two instructions a double, no branch).
+  double not_finite_ = 0.0;
 };
 
 template <class T>
@@ -213,8 +214,27 @@ std::string contractProblem(const header_t& m) {
 // corrupt: the fuzzers found ~1e185 rad/s poisoning the sensors' and controllers' state.
 constexpr double kMaxPlausibleBodyRateRadS = 1000.0;
 
+// contractProblem(m).empty() for ATT_TRUTH, without any std::string (one per truth instant):
+// the same conditions as below.
+bool truthContractHolds(const attitude_truth_t& m) {
+  const header_t& h = m.header;
+  if (!(h.utime >= 0 && h.sim_utime >= 0 && h.seq >= 0)) return false;
+  const double* q = m.q_ib;
+  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  if (!(std::abs(norm - 1.0) <= kUnitQuaternionTolerance) || q[3] < 0.0) return false;
+  if (!(m.kinetic_energy >= 0.0)) return false;
+  const double max_angle =
+      kMaxPlausibleBodyRateRadS * std::max(1.0, static_cast<double>(h.sim_utime) * 1e-6);
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(m.omega_b[i]) > kMaxPlausibleBodyRateRadS) return false;
+    if (std::abs(m.theta_b[i]) > max_angle) return false;
+  }
+  return true;
+}
+
 std::string contractProblem(const attitude_truth_t& m) {
-  // Checked one after the other (no text built for a good message: one per truth instant).
+  if (truthContractHolds(m)) return {};
+  // Checked one after the other.
   std::string problem = headerProblem(m.header);
   if (problem.empty()) problem = unitQuaternionProblem("q_ib", m.q_ib, true);
   if (problem.empty() && !(m.kinetic_energy >= 0.0))

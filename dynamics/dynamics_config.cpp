@@ -129,6 +129,19 @@ DynamicsProcessParams dynamicsProcessParamsFromScenario(const Scenario& scenario
   return p;
 }
 
+namespace {
+
+// to = from; a few wheels: an element loop when the size already matches (a reused message).
+void copyInto(const std::vector<double>& from, std::vector<double>& to) {
+  if (to.size() != from.size()) {
+    to = from;
+    return;
+  }
+  for (std::size_t k = 0; k < from.size(); ++k) to[k] = from[k];
+}
+
+}  // namespace
+
 attitude_truth_t truthToMessage(const Truth& truth) {
   attitude_truth_t msg{};
   truthToMessage(truth, msg);
@@ -138,22 +151,23 @@ attitude_truth_t truthToMessage(const Truth& truth) {
 void truthToMessage(const Truth& truth, attitude_truth_t& msg) {
   msg.header = header_t{};
   msg.header.sim_utime = truth.time_us;
+  // memcpy: the same values as element assignments, without the compiler's checks whether msg
+  // overlaps truth (it cannot).
   const Vec4& q = truth.q_ib.coeffs();  // scalar-last storage, canonical (q4 >= 0)
-  for (int i = 0; i < 4; ++i) msg.q_ib[i] = q[i];
-  for (int i = 0; i < 3; ++i) {
-    msg.omega_b[i] = truth.omega_b[i];
-    msg.alpha_b[i] = truth.alpha_b[i];
-    msg.torque_control_b[i] = truth.torque_control_b[i];
-    // The message has one disturbance field; wheel friction is internal (body <-> rotor) and is
-    // not a disturbance of the system, so it is not added here.
-    msg.torque_disturbance_b[i] = truth.torque_disturbance_b[i];
-    msg.h_total_i[i] = truth.h_total_i[i];
-    msg.theta_b[i] = truth.theta_b[i];
-    msg.position_i[i] = truth.position_i[i];
-  }
+  std::memcpy(msg.q_ib, q.data(), sizeof msg.q_ib);
+  std::memcpy(msg.omega_b, truth.omega_b.data(), sizeof msg.omega_b);
+  std::memcpy(msg.alpha_b, truth.alpha_b.data(), sizeof msg.alpha_b);
+  std::memcpy(msg.torque_control_b, truth.torque_control_b.data(), sizeof msg.torque_control_b);
+  // The message has one disturbance field; wheel friction is internal (body <-> rotor) and is
+  // not a disturbance of the system, so it is not added here.
+  std::memcpy(msg.torque_disturbance_b, truth.torque_disturbance_b.data(),
+              sizeof msg.torque_disturbance_b);
+  std::memcpy(msg.h_total_i, truth.h_total_i.data(), sizeof msg.h_total_i);
+  std::memcpy(msg.theta_b, truth.theta_b.data(), sizeof msg.theta_b);
+  std::memcpy(msg.position_i, truth.position_i.data(), sizeof msg.position_i);
   msg.num_wheels = static_cast<std::int8_t>(truth.wheel_speed.size());
-  msg.wheel_speed = truth.wheel_speed;
-  msg.wheel_torque = truth.wheel_torque;
+  copyInto(truth.wheel_speed, msg.wheel_speed);
+  copyInto(truth.wheel_torque, msg.wheel_torque);
   msg.kinetic_energy = truth.kinetic_energy;
 }
 
