@@ -229,7 +229,7 @@ void ControllerCore::command(const GuidanceCommand& command) { commands_.push(co
 
 bool ControllerCore::estimatorInitialised() const {
   if (config_.estimator == EstimatorKind::kTruth) return have_truth_;
-  return mekf_.estimate().state != EstimatorState::kUninitialised;
+  return mekf_.initialised();  // estimate().state != kUninitialised
 }
 
 AttitudeEstimate ControllerCore::currentEstimate() const {
@@ -306,18 +306,15 @@ WheelDeadReckoning::WheelDeadReckoning(const WheelAllocationParams& allocation)
       // An ideal actuator allocates nothing; the default wheel set only keeps the allocator valid.
       allocator_(allocation.wheels.empty() ? WheelAllocationParams{} : allocation),
       rotor_momentum_(allocation.wheels.size(), 0.0),
-      wheel_speed_(allocation.wheels.size(), 0.0) {}
+      wheel_speed_(allocation.wheels.size(), 0.0),
+      speed_vector_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(allocation.wheels.size()))) {}
 
 void WheelDeadReckoning::updateSpeeds(const Vec3& omega_b) {
   for (std::size_t k = 0; k < wheel_speed_.size(); ++k) {
     const WheelSpec& w = wheels_[k];
     wheel_speed_[k] = rotor_momentum_[k] / w.inertia - w.axis_b.dot(omega_b);
+    speed_vector_[static_cast<Eigen::Index>(k)] = wheel_speed_[k];
   }
-}
-
-Eigen::VectorXd WheelDeadReckoning::speedVector() const {
-  return Eigen::Map<const Eigen::VectorXd>(wheel_speed_.data(),
-                                           static_cast<Eigen::Index>(wheel_speed_.size()));
 }
 
 Vec3 WheelDeadReckoning::wheelMomentum_b() const {
@@ -327,7 +324,7 @@ Vec3 WheelDeadReckoning::wheelMomentum_b() const {
 WheelStep WheelDeadReckoning::allocate(const Vec3& torque_b, double dt_s) {
   WheelStep step;
   if (ideal()) return step;
-  const Eigen::VectorXd speed = speedVector();
+  const Eigen::VectorXd& speed = speedVector();
   step.wheel_torque = allocator_.allocate(torque_b, speed, dt_s).wheel_torque;
   step.momentum = allocator_.momentum(speed);
   // Dead reckoning of the rotors' absolute momentum over the hold interval (ġ_k = τ_k).

@@ -152,11 +152,12 @@ class WheelDeadReckoning {
   std::function<double(const Vec3&)> torqueCapability(double per_axis_max_torque) const;
 
  private:
-  Eigen::VectorXd speedVector() const;
+  const Eigen::VectorXd& speedVector() const { return speed_vector_; }
   std::vector<WheelSpec> wheels_;
   WheelAllocator allocator_;
   std::vector<double> rotor_momentum_;  // [N m s] g_k, dead-reckoned
   std::vector<double> wheel_speed_;     // [rad/s] Ω_k relative to the body, from g_k and ω̂
+  Eigen::VectorXd speed_vector_;        // the same values, for the allocator (no copy per step)
 };
 
 class ControllerCore {

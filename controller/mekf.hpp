@@ -83,6 +83,8 @@ class Mekf {
 
   // The state at the latest gyro sample (or measurement, if no gyro sample came after it).
   AttitudeEstimate estimate() const;
+  // estimate().state != kUninitialised, without forming the estimate.
+  bool initialised() const { return current().initialised; }
   const MekfCounters& counters() const { return counters_; }
   // d² of the last gated measurement (accepted or not).
   double lastMahalanobisSquared() const { return last_mahalanobis_sq_; }
