@@ -181,6 +181,12 @@ StarTrackerSampler::StarTrackerSampler(const StarTrackerParams& params, std::uin
   if (!sun_direction_i_.allFinite()) {
     throw std::invalid_argument("sensors.star_tracker.sun_direction_i: not finite");
   }
+  setNextIndex(0);
+}
+
+void StarTrackerSampler::setNextIndex(std::int64_t index) {
+  next_index_ = index;
+  next_exposure_sim_utime_ = model_.params().exposureSimUtime(index);
 }
 
 SimMicros StarTrackerSampler::publishSimUtime(SimMicros exposure_sim_utime) const {
@@ -219,15 +225,15 @@ void StarTrackerSampler::onTruth(SimMicros sim_utime, const attitude_truth_t* tr
   out.clear();
   if (!started_) {
     started_ = true;
-    next_index_ = tracker_.nextAtOrAfter(sim_utime) / tracker_.period();
+    setNextIndex(tracker_.nextAtOrAfter(sim_utime) / tracker_.period());
   }
   while (nextExposureSimUtime() < sim_utime) {
     expose(nextExposureSimUtime(), nullptr);  // skipped truth
-    ++next_index_;
+    setNextIndex(next_index_ + 1);
   }
   if (nextExposureSimUtime() == sim_utime) {
     expose(sim_utime, truth);
-    ++next_index_;
+    setNextIndex(next_index_ + 1);
   }
   flush(sim_utime, out);
 }
@@ -236,7 +242,7 @@ std::vector<star_tracker_t> StarTrackerSampler::onStale(SimMicros until_sim_utim
   if (!started_) return {};
   while (nextExposureSimUtime() <= until_sim_utime) {
     expose(nextExposureSimUtime(), nullptr);
-    ++next_index_;
+    setNextIndex(next_index_ + 1);
   }
   std::vector<star_tracker_t> out;
   flush(until_sim_utime, out);

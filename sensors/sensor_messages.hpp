@@ -113,13 +113,14 @@ class StarTrackerSampler {
 
   // [us] first truth instant >= exposure + latency.
   SimMicros publishSimUtime(SimMicros exposure_sim_utime) const;
-  SimMicros nextExposureSimUtime() const { return model_.params().exposureSimUtime(next_index_); }
+  SimMicros nextExposureSimUtime() const { return next_exposure_sim_utime_; }
   const StarTrackerModel& model() const { return model_; }
   const RateSchedule& schedule() const { return tracker_; }
 
  private:
   void expose(SimMicros exposure_sim_utime, const attitude_truth_t* truth);
   void flush(SimMicros sim_utime, std::vector<star_tracker_t>& out);  // appends
+  void setNextIndex(std::int64_t index);  // next_index_ and next_exposure_sim_utime_
 
   StarTrackerModel model_;
   RateSchedule truth_;
@@ -127,6 +128,7 @@ class StarTrackerSampler {
   Vec3 sun_direction_i_;
   bool started_ = false;
   std::int64_t next_index_ = 0;         // next exposure: exposureSimUtime(next_index_)
+  SimMicros next_exposure_sim_utime_ = 0;  // that instant, kept by setNextIndex
   std::deque<star_tracker_t> pending_;  // exposed, waiting for exposure + latency
 };
 
