@@ -13,6 +13,11 @@ namespace {
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
 }
+// For a literal: no std::string is built unless it throws (allocate and wheelMomentum_b check
+// every control step; their messages are longer than the short-string buffer, a heap allocation).
+void require(bool ok, const char* what) {
+  if (!ok) throw std::invalid_argument(what);
+}
 
 Eigen::Matrix<double, Eigen::Dynamic, 3> minimumNormInverse(const Eigen::MatrixXd& a) {
   // Complete orthogonal decomposition gives the Moore-Penrose inverse, A⁺ = Aᵀ(AAᵀ)⁻¹ at full rank
