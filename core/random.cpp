@@ -47,11 +47,7 @@ double Random::uniform() { return static_cast<double>(nextU64() >> 11) * 0x1.0p-
 
 double Random::uniform(double low, double high) { return low + (high - low) * uniform(); }
 
-double Random::normal() {
-  if (has_spare_) {
-    has_spare_ = false;
-    return spare_normal_;
-  }
+double Random::normalPair() {
   double u, v, s;
   do {
     u = 2.0 * uniform() - 1.0;

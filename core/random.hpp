@@ -18,11 +18,18 @@ class Random {
   std::uint64_t nextU64();
   double uniform();                       // [0, 1)
   double uniform(double low, double high);
-  double normal();                        // N(0, 1)
+  double normal() {  // N(0, 1); every second one is the pair's spare, returned here inline
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_normal_;
+    }
+    return normalPair();
+  }
   double normal(double mean, double sigma) { return mean + sigma * normal(); }
   bool bernoulli(double p) { return uniform() < p; }
 
  private:
+  double normalPair();  // draws a pair: returns one, keeps the other as the spare
   std::uint64_t state_[4];
   double spare_normal_ = 0.0;
   bool has_spare_ = false;
