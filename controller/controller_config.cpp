@@ -539,13 +539,18 @@ std::string guidanceCommandFromMessage(const sim_command_t& msg, const Controlle
 
 actuator_command_t actuatorCommandToMessage(const ControlStepOutput& out) {
   actuator_command_t msg{};
+  actuatorCommandToMessage(out, msg);
+  return msg;
+}
+
+void actuatorCommandToMessage(const ControlStepOutput& out, actuator_command_t& msg) {
+  msg.header = header_t{};
   msg.header.sim_utime = out.sim_utime;
   for (int i = 0; i < 3; ++i) msg.torque_b[i] = out.torque_b[i];
   msg.num_wheels = static_cast<std::int8_t>(out.wheel_torque.size());
   msg.wheel_torque.assign(out.wheel_torque.data(),
                           out.wheel_torque.data() + out.wheel_torque.size());
   msg.valid_from_sim_utime = out.sim_utime;
-  return msg;
 }
 
 attitude_estimate_t estimateToMessage(const ControlStepOutput& out) {

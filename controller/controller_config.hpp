@@ -221,6 +221,8 @@ std::string guidanceCommandFromMessage(const sim_command_t& msg, const Controlle
                                        SimMicros now_sim_utime, GuidanceCommand& out);
 
 actuator_command_t actuatorCommandToMessage(const ControlStepOutput& out);
+// The same into `msg`, every field overwritten (a reused message keeps its wheel vector's capacity).
+void actuatorCommandToMessage(const ControlStepOutput& out, actuator_command_t& msg);
 attitude_estimate_t estimateToMessage(const ControlStepOutput& out);
 attitude_reference_t referenceToMessage(const ControlStepOutput& out);
 

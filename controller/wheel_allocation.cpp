@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace attsim {
 
@@ -105,7 +106,8 @@ WheelAllocation WheelAllocator::allocate(const Vec3& torque_desired_b,
   }
   out.torque_scale = scale;
   out.torque_limited = scale < 1.0;
-  out.wheel_torque = tau * scale;
+  tau *= scale;  // the same products as tau * scale, without another vector
+  out.wheel_torque = std::move(tau);
   out.achieved_torque_b = -axes_b_ * out.wheel_torque;
   return out;
 }

@@ -46,6 +46,7 @@ InProcessResult runInProcess(const Scenario& scenario, const InProcessOptions& o
   attitude_truth_t truth_msg{};
   std::vector<gyro_t> gyro_msgs;
   std::vector<star_tracker_t> star_msgs;
+  actuator_command_t cmd_msg{};
   dynamics::ActuatorCommand command;
   for (SimMicros t = 0; t <= end_us; t += dyn.truth_period_us) {
     const dynamics::Truth truth = model.truth();
@@ -83,7 +84,7 @@ InProcessResult runInProcess(const Scenario& scenario, const InProcessOptions& o
 
     if (controller_enabled && ctrl.control.isInstant(t)) {
       const ControlStepOutput out = controller.step(t);
-      const actuator_command_t cmd_msg = actuatorCommandToMessage(out);
+      actuatorCommandToMessage(out, cmd_msg);
       if (dynamics::commandFromMessage(cmd_msg, dyn.model, &command).empty()) {
         model.setCommand(command);
       } else {
