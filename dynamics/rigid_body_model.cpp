@@ -279,6 +279,17 @@ RigidBodyModel::RigidBodyModel(Params params)
     const Vec3& a = params_.wheels[k].axis_b;
     speed_gain_[i] = 1.0 / wheel_inertia_[i] + a.dot(inertia_spin_excluded_inv_b_ * a);
   }
+  // The limiter's skip test, |Ω + dt Ω̇| + m (|Ω| + dt |Ω̇|) <= Ω_max − m (Ω_max + dt M_kk τ_max)
+  // with m = kLimiterSkipMargin: the constant side once here.
+  limiter_skip_bound_.resize(count);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto i = static_cast<Eigen::Index>(k);
+    const ReactionWheelParams& wheel = params_.wheels[k];
+    limiter_skip_bound_[i] =
+        wheel.max_speed -
+        kLimiterSkipMargin * (wheel.max_speed + dt_ * (speed_gain_[i] * wheel.max_torque));
+  }
+  frictionless_ = (friction_.array() == 0.0).all();
   noise_stream_seed_ = Random(params_.seed, "dynamics.torque_noise").nextU64();
   gravity_coefficient_ = orbit_.gravityGradientCoefficient();
   const double half_step_angle = 0.5 * orbit_.meanMotion() * dt_;  // [rad] n h / 2
@@ -376,6 +387,14 @@ struct RigidBodyModel::StageRates {
   WheelVector<N> wheel_accel;
 };
 
+template <int N>
+struct RigidBodyModel::RotorTerms {  // fixed N only (a placeholder for Eigen::Dynamic)
+  static constexpr int kSize = N == Eigen::Dynamic ? 1 : N;
+  double torque[kSize];    // [N m] u_k
+  double torque_b[3];      // [N m] Σ a_k u_k
+  double accel[kSize];     // [rad/s^2] u_k / Jw_k
+};
+
 RigidBodyModel::HeldTorques RigidBodyModel::heldTorques() const {
   HeldTorques held;
   held.control_b = numWheels() == 0 ? state_.command_torque_b : Vec3::Zero();
@@ -397,7 +416,7 @@ RigidBodyModel::WheelVector<N> RigidBodyModel::heldMotorTorque() const {
 }
 
 template <int N>
-void RigidBodyModel::applySpeedLimits(const WheelVector<N>& wheel_speed,
+bool RigidBodyModel::applySpeedLimits(const WheelVector<N>& wheel_speed,
                                       WheelVector<N>& motor_torque, StageRates<N>& rates) const {
   // The drive's speed limiter: choose each motor torque (within ±max_torque) so that the speed
   // predicted one step ahead, Ω_k + dt Ω̇_k, stays within ±max_speed. Ω̇ is linear in the motor
@@ -406,17 +425,21 @@ void RigidBodyModel::applySpeedLimits(const WheelVector<N>& wheel_speed,
   // body's own acceleration (other wheels, external torque) would carry past its limit.
   const auto n = static_cast<Eigen::Index>(numWheels());
   const Eigen::Map<const Eigen::Matrix<double, 3, N>> axes(axes_b_.data(), 3, n);
+  bool changed = false;
   for (Eigen::Index k = 0; k < n; ++k) {
-    const ReactionWheelParams& wheel = params_.wheels[static_cast<std::size_t>(k)];
     const double speed = wheel_speed[k];
-    const double gain = speed_gain_[k];  // M_kk
     const double accel = rates.wheel_accel[k];
-    // Far inside the limit the clamp below cannot bind (kLimiterSkipMargin): skip it. NaN or
-    // infinite values fail this test and take the exact path.
-    const double margin =
-        kLimiterSkipMargin * (wheel.max_speed + std::abs(speed) +
-                              dt_ * (std::abs(accel) + gain * wheel.max_torque));
-    if (std::abs(speed + dt_ * accel) <= wheel.max_speed - margin) continue;
+    // Far inside the limit the clamp below cannot bind: skip it when |Ω + dt Ω̇| is within
+    // Ω_max by kLimiterSkipMargin times the magnitudes involved (Ω_max, |Ω|, dt |Ω̇|,
+    // dt M_kk τ_max; the constant part in limiter_skip_bound_). NaN or infinite values fail this
+    // test and take the exact path.
+    if (std::abs(speed + dt_ * accel) +
+            kLimiterSkipMargin * (std::abs(speed) + dt_ * std::abs(accel)) <=
+        limiter_skip_bound_[k]) {
+      continue;
+    }
+    const ReactionWheelParams& wheel = params_.wheels[static_cast<std::size_t>(k)];
+    const double gain = speed_gain_[k];  // M_kk
     const double free_accel = accel - gain * motor_torque[k];
     const double highest = ((wheel.max_speed - speed) / dt_ - free_accel) / gain;
     const double lowest = ((-wheel.max_speed - speed) / dt_ - free_accel) / gain;
@@ -424,6 +447,7 @@ void RigidBodyModel::applySpeedLimits(const WheelVector<N>& wheel_speed,
                                      -wheel.max_torque, wheel.max_torque);
     const double change = torque - motor_torque[k];
     if (change == 0.0) continue;
+    changed = true;
     motor_torque[k] = torque;
     const auto inv_inertia_axis = inv_inertia_axes_b_.col(k);
     rates.omega_dot -= inv_inertia_axis * change;
@@ -432,13 +456,150 @@ void RigidBodyModel::applySpeedLimits(const WheelVector<N>& wheel_speed,
     }
     rates.wheel_accel[k] += change / wheel_inertia_[k];
   }
+  return changed;
+}
+
+namespace {
+
+// Sums in the order Eigen 3.4 (SSE2, no FMA) evaluates the expressions that evaluate<N> was first
+// written with, so that the straight-line kernel below gives the same bits: a strided row of a
+// small fixed-size product is reduced by halves (x0 + (x1 + x2), (x0 + x1) + (x2 + x3)), rows 0
+// and 1 of a column-major product accumulate column by column, a contiguous 3-vector dot product
+// is (x0 + x1) + x2.
+template <int L>
+inline double sumByHalves(const double* x) {
+  if constexpr (L == 1) {
+    return x[0];
+  } else {
+    return sumByHalves<L / 2>(x) + sumByHalves<L - L / 2>(x + L / 2);
+  }
+}
+inline double dot3(const double* a, const double* b) {
+  return (a[0] * b[0] + a[1] * b[1]) + a[2] * b[2];
+}
+// y = M x for column-major M (3 x C), in Eigen's order (rows 0, 1 by columns, row 2 by halves).
+template <int C>
+inline void mulColMajor3(const double* m, const double* x, double* y) {
+  double y0 = m[0] * x[0], y1 = m[1] * x[0];
+  for (int c = 1; c < C; ++c) {
+    y0 = y0 + m[3 * c] * x[c];
+    y1 = y1 + m[3 * c + 1] * x[c];
+  }
+  double row2[C];
+  for (int c = 0; c < C; ++c) row2[c] = m[3 * c + 2] * x[c];
+  y[0] = y0;
+  y[1] = y1;
+  y[2] = sumByHalves<C>(row2);
+}
+inline void cross3(const double* a, const double* b, double* c) {
+  c[0] = a[1] * b[2] - a[2] * b[1];
+  c[1] = a[2] * b[0] - a[0] * b[2];
+  c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+}  // namespace
+
+// Without friction u_k = τ_k − 0 · Ω_k is τ_k, the same at every stage of a step: its terms once
+// per step, the same bits as evaluateFixed computes them, provided no τ_k is −0 (−0 − (−0) is +0,
+// which the once-per-step value would not reproduce; then this returns false and evaluateFixed
+// computes them per stage). Finite wheel speeds assumed (0 · ∞ is NaN).
+template <int N>
+bool RigidBodyModel::rotorTerms(const WheelVector<N>& motor_torque, RotorTerms<N>& terms) const {
+  for (int k = 0; k < N; ++k) {
+    if (motor_torque[k] == 0.0 && std::signbit(motor_torque[k])) return false;
+    terms.torque[k] = motor_torque[k];
+    terms.accel[k] = terms.torque[k] / wheel_inertia_[k];
+  }
+  mulColMajor3<N>(axes_b_.data(), terms.torque, terms.torque_b);
+  return true;
+}
+
+// evaluate<N> for a fixed wheel count, written out on plain doubles (no temporaries, the gravity
+// gradient inline); the same operations in the same order as the Eigen form kept for other counts.
+template <int N>
+void RigidBodyModel::evaluateFixed(const Vec3* nadir_i, const Vec4& q_in, const Vec3& omega_in,
+                                   const WheelVector<N>& wheel_speed,
+                                   const WheelVector<N>& motor_torque,
+                                   const Vec3& torque_external_b, StageRates<N>& rates,
+                                   Vec3* torque_gravity_b, const RotorTerms<N>* rotor) const {
+  const double* axes = axes_b_.data();  // column k = a_k
+  const double* wheel_inertia = wheel_inertia_.data();
+  const double* friction = friction_.data();
+  const double* inertia_b = params_.inertia_b.data();  // column-major
+  const double q[4] = {q_in[0], q_in[1], q_in[2], q_in[3]};
+  const double w[3] = {omega_in[0], omega_in[1], omega_in[2]};
+  // u_k = τ_k − c_k Ω_k, Σ a_k u_k (from `rotor` if given); Jw_k Ω_k
+  RotorTerms<N> stage_rotor;
+  if (rotor == nullptr) {
+    for (int k = 0; k < N; ++k) {
+      stage_rotor.torque[k] = motor_torque[k] - friction[k] * wheel_speed[k];
+    }
+    mulColMajor3<N>(axes, stage_rotor.torque, stage_rotor.torque_b);
+  }
+  const double* rotor_torque = rotor != nullptr ? rotor->torque : stage_rotor.torque;
+  const double* rotor_torque_b = rotor != nullptr ? rotor->torque_b : stage_rotor.torque_b;
+  double wheel_momentum[N];
+  for (int k = 0; k < N; ++k) wheel_momentum[k] = wheel_inertia[k] * wheel_speed[k];
+  // h_b = J ω + Σ a_k Jw_k Ω_k   (eq 1)
+  double j_omega[3], axes_momentum[3], h[3];
+  mulColMajor3<3>(inertia_b, w, j_omega);
+  mulColMajor3<N>(axes, wheel_momentum, axes_momentum);
+  for (int i = 0; i < 3; ++i) h[i] = j_omega[i] + axes_momentum[i];
+  double torque[3] = {torque_external_b[0], torque_external_b[1], torque_external_b[2]};
+  if (nadir_i != nullptr) {
+    // gravityGradientTorqueFromNadir_b(gravity_coefficient_, *nadir_i, q, J), written out.
+    const double v[3] = {(*nadir_i)[0], (*nadir_i)[1], (*nadir_i)[2]};
+    const double norm2 = (q[0] * q[0] + q[2] * q[2]) + (q[1] * q[1] + q[3] * q[3]);
+    const double rho[3] = {-q[0], -q[1], -q[2]};  // q* = [−ρ; q4], seed eq 9 with q*
+    const double q4 = q[3];
+    double rho_x_v[3], u[3], u_x_rho[3], nadir_b[3];
+    cross3(rho, v, rho_x_v);
+    for (int i = 0; i < 3; ++i) u[i] = q4 * v[i] + rho_x_v[i];
+    const double rho_dot_v = dot3(rho, v);
+    cross3(u, rho, u_x_rho);
+    for (int i = 0; i < 3; ++i) nadir_b[i] = (rho_dot_v * rho[i] + q4 * u[i] - u_x_rho[i]) / norm2;
+    double j_nadir[3], gg[3];
+    mulColMajor3<3>(inertia_b, nadir_b, j_nadir);
+    cross3(nadir_b, j_nadir, gg);
+    for (int i = 0; i < 3; ++i) {
+      gg[i] = gravity_coefficient_ * gg[i];
+      torque[i] = torque[i] + gg[i];
+    }
+    if (torque_gravity_b != nullptr) *torque_gravity_b = Vec3(gg[0], gg[1], gg[2]);
+  } else if (torque_gravity_b != nullptr) {
+    *torque_gravity_b = Vec3::Zero();
+  }
+  // J_s ω̇ = τ_ext − ω × h − Σ a_k u_k
+  double w_x_h[3], net[3], omega_dot[3];
+  cross3(w, h, w_x_h);
+  for (int i = 0; i < 3; ++i) net[i] = (torque[i] - w_x_h[i]) - rotor_torque_b[i];
+  mulColMajor3<3>(inertia_spin_excluded_inv_b_.data(), net, omega_dot);
+  rates.omega_dot = Vec3(omega_dot[0], omega_dot[1], omega_dot[2]);
+  // Ω̇_k = u_k / Jw_k − a_k·ω̇
+  for (int k = 0; k < N; ++k) {
+    const double rotor_accel =
+        rotor != nullptr ? rotor->accel[k] : rotor_torque[k] / wheel_inertia[k];
+    rates.wheel_accel[k] = rotor_accel - dot3(axes + 3 * k, omega_dot);
+  }
+  // q̇ = ½ q ⊗ [ω_b; 0] (seed eq 8 with the pure quaternion's scalar 0, as quatRateFromBodyRate)
+  double q_x_w[3];
+  cross3(q, w, q_x_w);
+  const double zero = 0.0;
+  for (int i = 0; i < 3; ++i) rates.q_dot[i] = ((q[3] * w[i] + zero * q[i]) + q_x_w[i]) * 0.5;
+  rates.q_dot[3] = (q[3] * zero - dot3(q, w)) * 0.5;
 }
 
 template <int N>
 void RigidBodyModel::evaluate(const Vec3* nadir_i, const Vec4& q, const Vec3& omega_b,
                               const WheelVector<N>& wheel_speed,
                               const WheelVector<N>& motor_torque, const Vec3& torque_external_b,
-                              StageRates<N>& rates, Vec3* torque_gravity_b) const {
+                              StageRates<N>& rates, Vec3* torque_gravity_b,
+                              [[maybe_unused]] const RotorTerms<N>* rotor) const {
+  if constexpr (N != Eigen::Dynamic) {
+    evaluateFixed<N>(nadir_i, q, omega_b, wheel_speed, motor_torque, torque_external_b, rates,
+                     torque_gravity_b, rotor);
+    return;
+  }
   const auto n = static_cast<Eigen::Index>(numWheels());
   const Eigen::Map<const Eigen::Matrix<double, 3, N>> axes(axes_b_.data(), 3, n);
   const Eigen::Map<const Eigen::Matrix<double, N, 1>> wheel_inertia(wheel_inertia_.data(), n);
@@ -491,20 +652,31 @@ void RigidBodyModel::stepWith() {
     for (int i = 0; i < 3; ++i) nadir[i] = &nadir_i[i];
   }
 
+  // Without friction the rotor torques are the same at every stage (rotorTerms).
+  RotorTerms<N> rotor_terms;
+  const RotorTerms<N>* rotor = nullptr;
+  if constexpr (N != Eigen::Dynamic) {
+    if (frictionless_ && rotorTerms<N>(motor_torque, rotor_terms)) rotor = &rotor_terms;
+  }
+
   // Classical RK4 (stage weights 1/6, 1/3, 1/3, 1/6).
   StageRates<N> k1, k2, k3, k4;
-  evaluate<N>(nadir[0], q0, w0, speed0, motor_torque, held.external_b, k1);
-  if (n > 0) applySpeedLimits<N>(speed0, motor_torque, k1);
+  evaluate<N>(nadir[0], q0, w0, speed0, motor_torque, held.external_b, k1, nullptr, rotor);
+  if (n > 0 && applySpeedLimits<N>(speed0, motor_torque, k1) && rotor != nullptr) {
+    if constexpr (N != Eigen::Dynamic) {
+      if (!rotorTerms<N>(motor_torque, rotor_terms)) rotor = nullptr;
+    }
+  }
   const double c2 = 0.5 * h;
   const Vec3 w2 = w0 + c2 * k1.omega_dot;
   evaluate<N>(nadir[1], q0 + c2 * k1.q_dot, w2, speed0 + c2 * k1.wheel_accel, motor_torque,
-              held.external_b, k2);
+              held.external_b, k2, nullptr, rotor);
   const Vec3 w3 = w0 + c2 * k2.omega_dot;
   evaluate<N>(nadir[1], q0 + c2 * k2.q_dot, w3, speed0 + c2 * k2.wheel_accel, motor_torque,
-              held.external_b, k3);
+              held.external_b, k3, nullptr, rotor);
   const Vec3 w4 = w0 + h * k3.omega_dot;
   evaluate<N>(nadir[2], q0 + h * k3.q_dot, w4, speed0 + h * k3.wheel_accel, motor_torque,
-              held.external_b, k4);
+              held.external_b, k4, nullptr, rotor);
 
   const double w6 = h / 6.0;
   Vec4 q1 = q0 + w6 * (k1.q_dot + 2.0 * k2.q_dot + 2.0 * k3.q_dot + k4.q_dot);

@@ -165,6 +165,8 @@ class RigidBodyModel {
   using WheelVector = Eigen::Matrix<double, N, 1, 0, (N == Eigen::Dynamic ? kMaxWheelCount : N), 1>;
   template <int N>
   struct StageRates;  // time derivative of (q, ω, Ω) at one RK4 stage (θ̇_b = ω_b)
+  template <int N>
+  struct RotorTerms;  // the rotor torques' terms, constant over a step without friction
   struct HeldTorques {                      // constant over one step (zero-order hold)
     Vec3 external_b = Vec3::Zero();         // [N m] all external except gravity gradient
     Vec3 control_b = Vec3::Zero();          // [N m] the ideal-actuator part of it
@@ -179,10 +181,17 @@ class RigidBodyModel {
   void evaluate(const Vec3* nadir_i, const Vec4& q, const Vec3& omega_b,
                 const WheelVector<N>& wheel_speed, const WheelVector<N>& motor_torque,
                 const Vec3& torque_external_b, StageRates<N>& rates,
-                Vec3* torque_gravity_b = nullptr) const;
+                Vec3* torque_gravity_b = nullptr, const RotorTerms<N>* rotor = nullptr) const;
   template <int N>
-  void applySpeedLimits(const WheelVector<N>& wheel_speed, WheelVector<N>& motor_torque,
-                        StageRates<N>& rates) const;
+  void evaluateFixed(const Vec3* nadir_i, const Vec4& q, const Vec3& omega_b,
+                     const WheelVector<N>& wheel_speed, const WheelVector<N>& motor_torque,
+                     const Vec3& torque_external_b, StageRates<N>& rates,
+                     Vec3* torque_gravity_b, const RotorTerms<N>* rotor) const;
+  template <int N>
+  bool rotorTerms(const WheelVector<N>& motor_torque, RotorTerms<N>& terms) const;
+  template <int N>
+  bool applySpeedLimits(const WheelVector<N>& wheel_speed, WheelVector<N>& motor_torque,
+                        StageRates<N>& rates) const;  // true if it changed a motor torque
   template <int N>
   void stepWith();
   template <int N>
@@ -198,6 +207,8 @@ class RigidBodyModel {
   Eigen::VectorXd friction_;                         // c_k
   Eigen::VectorXd max_torque_;                       // [N m] per wheel
   Eigen::VectorXd speed_gain_;  // ∂Ω̇_k/∂τ_k = 1/Jw_k + a_kᵀ J_s⁻¹ a_k, for the speed limit
+  Eigen::VectorXd limiter_skip_bound_;  // [rad/s] the limiter's skip test, constant side
+  bool frictionless_ = false;           // every c_k == 0
   Mat3 inertia_spin_excluded_inv_b_;                             // J_s⁻¹
   Eigen::Matrix<double, 3, Eigen::Dynamic> inv_inertia_axes_b_;  // columns J_s⁻¹ a_k
   std::uint64_t noise_stream_seed_;
