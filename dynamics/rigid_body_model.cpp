@@ -424,20 +424,28 @@ bool RigidBodyModel::applySpeedLimits(const WheelVector<N>& wheel_speed,
   // commands are corrected exactly for every change. The limiter may brake a wheel that the
   // body's own acceleration (other wheels, external torque) would carry past its limit.
   const auto n = static_cast<Eigen::Index>(numWheels());
-  const Eigen::Map<const Eigen::Matrix<double, 3, N>> axes(axes_b_.data(), 3, n);
-  bool changed = false;
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const double speed = wheel_speed[k];
-    const double accel = rates.wheel_accel[k];
+  const auto far_inside = [&](Eigen::Index k) {
     // Far inside the limit the clamp below cannot bind: skip it when |Ω + dt Ω̇| is within
     // Ω_max by kLimiterSkipMargin times the magnitudes involved (Ω_max, |Ω|, dt |Ω̇|,
     // dt M_kk τ_max; the constant part in limiter_skip_bound_). NaN or infinite values fail this
     // test and take the exact path.
-    if (std::abs(speed + dt_ * accel) +
-            kLimiterSkipMargin * (std::abs(speed) + dt_ * std::abs(accel)) <=
-        limiter_skip_bound_[k]) {
-      continue;
-    }
+    const double speed = wheel_speed[k];
+    const double accel = rates.wheel_accel[k];
+    return std::abs(speed + dt_ * accel) +
+               kLimiterSkipMargin * (std::abs(speed) + dt_ * std::abs(accel)) <=
+           limiter_skip_bound_[k];
+  };
+  if constexpr (N != Eigen::Dynamic) {  // the usual case, every wheel far inside: one pass
+    bool all_far_inside = true;
+    for (int k = 0; k < N; ++k) all_far_inside &= far_inside(k);
+    if (all_far_inside) return false;
+  }
+  const Eigen::Map<const Eigen::Matrix<double, 3, N>> axes(axes_b_.data(), 3, n);
+  bool changed = false;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    if (far_inside(k)) continue;
+    const double speed = wheel_speed[k];
+    const double accel = rates.wheel_accel[k];
     const ReactionWheelParams& wheel = params_.wheels[static_cast<std::size_t>(k)];
     const double gain = speed_gain_[k];  // M_kk
     const double free_accel = accel - gain * motor_torque[k];
@@ -667,26 +675,55 @@ void RigidBodyModel::stepWith() {
       if (!rotorTerms<N>(motor_torque, rotor_terms)) rotor = nullptr;
     }
   }
+  // The stage states and the combination element by element (the same operations, in the
+  // same order, as the vector expressions they replace; fixed counts unroll).
+  const Eigen::Index nw = N == Eigen::Dynamic ? n : Eigen::Index{N};
+  Vec4 q_stage;
+  WheelVector<N> speed_stage(nw);
+  const auto stage_state = [&](double c, const StageRates<N>& k, Vec3& w_stage) {
+    for (int i = 0; i < 4; ++i) q_stage[i] = q0[i] + c * k.q_dot[i];
+    for (int i = 0; i < 3; ++i) w_stage[i] = w0[i] + c * k.omega_dot[i];
+    for (Eigen::Index j = 0; j < nw; ++j) speed_stage[j] = speed0[j] + c * k.wheel_accel[j];
+  };
   const double c2 = 0.5 * h;
-  const Vec3 w2 = w0 + c2 * k1.omega_dot;
-  evaluate<N>(nadir[1], q0 + c2 * k1.q_dot, w2, speed0 + c2 * k1.wheel_accel, motor_torque,
-              held.external_b, k2, nullptr, rotor);
-  const Vec3 w3 = w0 + c2 * k2.omega_dot;
-  evaluate<N>(nadir[1], q0 + c2 * k2.q_dot, w3, speed0 + c2 * k2.wheel_accel, motor_torque,
-              held.external_b, k3, nullptr, rotor);
-  const Vec3 w4 = w0 + h * k3.omega_dot;
-  evaluate<N>(nadir[2], q0 + h * k3.q_dot, w4, speed0 + h * k3.wheel_accel, motor_torque,
-              held.external_b, k4, nullptr, rotor);
+  Vec3 w2, w3, w4;
+  stage_state(c2, k1, w2);
+  evaluate<N>(nadir[1], q_stage, w2, speed_stage, motor_torque, held.external_b, k2, nullptr,
+              rotor);
+  stage_state(c2, k2, w3);
+  evaluate<N>(nadir[1], q_stage, w3, speed_stage, motor_torque, held.external_b, k3, nullptr,
+              rotor);
+  stage_state(h, k3, w4);
+  evaluate<N>(nadir[2], q_stage, w4, speed_stage, motor_torque, held.external_b, k4, nullptr,
+              rotor);
 
+  // x1 = x0 + h/6 (((k1 + 2 k2) + 2 k3) + k4)
   const double w6 = h / 6.0;
-  Vec4 q1 = q0 + w6 * (k1.q_dot + 2.0 * k2.q_dot + 2.0 * k3.q_dot + k4.q_dot);
-  if (params_.normalize_quaternion) q1.normalize();
-  state_.q_ib = Quaternion(q1);
-  state_.omega_b =
-      w0 + w6 * (k1.omega_dot + 2.0 * k2.omega_dot + 2.0 * k3.omega_dot + k4.omega_dot);
-  state_.theta_b += w6 * (w0 + 2.0 * w2 + 2.0 * w3 + w4);  // θ̇_b = ω_b at each stage
-  Eigen::Map<Eigen::Matrix<double, N, 1>>(state_.wheel_speed.data(), n) =
-      speed0 + w6 * (k1.wheel_accel + 2.0 * k2.wheel_accel + 2.0 * k3.wheel_accel + k4.wheel_accel);
+  const auto combine = [w6](double x0, double r1, double r2, double r3, double r4) {
+    return x0 + w6 * (((r1 + 2.0 * r2) + 2.0 * r3) + r4);
+  };
+  double q1[4];
+  for (int i = 0; i < 4; ++i) {
+    q1[i] = combine(q0[i], k1.q_dot[i], k2.q_dot[i], k3.q_dot[i], k4.q_dot[i]);
+  }
+  if (params_.normalize_quaternion) {  // as Eigen's normalize(): x / sqrt(|x|²) if |x|² > 0
+    const double norm2 = (q1[0] * q1[0] + q1[2] * q1[2]) + (q1[1] * q1[1] + q1[3] * q1[3]);
+    if (norm2 > 0.0) {
+      const double norm = std::sqrt(norm2);
+      for (double& c : q1) c = c / norm;
+    }
+  }
+  state_.q_ib = Quaternion(q1[0], q1[1], q1[2], q1[3]);
+  for (int i = 0; i < 3; ++i) {
+    state_.omega_b[i] =
+        combine(w0[i], k1.omega_dot[i], k2.omega_dot[i], k3.omega_dot[i], k4.omega_dot[i]);
+    state_.theta_b[i] = combine(state_.theta_b[i], w0[i], w2[i], w3[i], w4[i]);  // θ̇_b = ω_b
+  }
+  double* speed = state_.wheel_speed.data();
+  for (Eigen::Index j = 0; j < nw; ++j) {
+    speed[j] = combine(speed0[j], k1.wheel_accel[j], k2.wheel_accel[j], k3.wheel_accel[j],
+                       k4.wheel_accel[j]);
+  }
   ++state_.step_count;
 }
 
