@@ -61,6 +61,30 @@ void CircularOrbit::argumentOfLatitude(double t, double* cos_u, double* sin_u) c
   *sin_u = std::sin(u);
 }
 
+OrbitAngleSteps::OrbitAngleSteps(const CircularOrbit& orbit, std::int64_t step_us,
+                                 std::int64_t anchor_steps)
+    : orbit_(orbit), step_us_(step_us), anchor_steps_(anchor_steps) {
+  if (step_us <= 0 || anchor_steps <= 0) {
+    throw std::invalid_argument("OrbitAngleSteps: step_us and anchor_steps must be > 0");
+  }
+  const double step_angle = orbit.meanMotion() * (static_cast<double>(step_us) * 1e-6);
+  cos_step_ = std::cos(step_angle);
+  sin_step_ = std::sin(step_angle);
+  anchor();
+}
+
+void OrbitAngleSteps::anchor() {
+  orbit_.argumentOfLatitude(static_cast<double>(step_ * step_us_) * 1e-6, &cos_u_, &sin_u_);
+  until_anchor_ = anchor_steps_;
+}
+
+void OrbitAngleSteps::seek(std::int64_t step) {
+  if (step < 0) throw std::invalid_argument("OrbitAngleSteps: step must be >= 0");
+  step_ = step - step % anchor_steps_;
+  anchor();
+  while (step_ < step) next();
+}
+
 Vec3 gravityGradientTorque_b(double mu, const Vec3& r_i, const Quaternion& q_ib,
                              const Mat3& inertia_b) {
   const double r = r_i.norm();

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 
 #include "core/quaternion.hpp"
 
@@ -73,6 +74,44 @@ class CircularOrbit {
   Vec3 node_i_;      // unit vector to the ascending node (u = 0)
   Vec3 quadrant_i_;  // unit vector at u = 90°, in the orbit plane
   Vec3 normal_i_;
+};
+
+// cos u and sin u at the instants k h of a fixed step h = step_us µs (t = k step_us × 1e-6 s, as
+// the truth model's time): a true sincos (argumentOfLatitude) at every multiple of anchor_steps,
+// exact angle addition with cos/sin of n h from one step to the next in between. The value at step
+// k is a pure function of k (seek(k) gives the same bits as stepping there from the anchor), so a
+// restored checkpoint continues bit for bit. Error: each addition adds a few ulp (the rounding of
+// cos n h and of the products), so within anchor_steps × ~3 × 2⁻⁵³ of the true cos/sin
+// (CircularOrbit test OrbitAngleStepsStayWithinTheirBoundOfSincos).
+class OrbitAngleSteps {
+ public:
+  OrbitAngleSteps(const CircularOrbit& orbit, std::int64_t step_us, std::int64_t anchor_steps);
+
+  void seek(std::int64_t step);  // any step >= 0 (at most anchor_steps − 1 additions)
+  void next() {                  // step + 1
+    ++step_;
+    if (--until_anchor_ == 0) {
+      anchor();
+    } else {
+      const double c = cos_u_ * cos_step_ - sin_u_ * sin_step_;
+      sin_u_ = sin_u_ * cos_step_ + cos_u_ * sin_step_;
+      cos_u_ = c;
+    }
+  }
+  std::int64_t step() const { return step_; }
+  double cosU() const { return cos_u_; }
+  double sinU() const { return sin_u_; }
+
+ private:
+  void anchor();  // true sincos at step_ (a multiple of anchor_steps_)
+
+  CircularOrbit orbit_;
+  std::int64_t step_us_;
+  std::int64_t anchor_steps_;
+  double cos_step_ = 1.0, sin_step_ = 0.0;  // cos/sin of n h
+  std::int64_t step_ = 0;
+  std::int64_t until_anchor_ = 0;  // steps from step_ to the next anchor, 1..anchor_steps_
+  double cos_u_ = 1.0, sin_u_ = 0.0;
 };
 
 // Gravity-gradient torque on a rigid body, body frame [N m]:

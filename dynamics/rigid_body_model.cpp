@@ -251,7 +251,8 @@ RigidBodyModel::RigidBodyModel(Params params)
     : params_((params.validate(), std::move(params))),
       orbit_(params_.orbit),
       step_us_(params_.stepUs()),
-      dt_(static_cast<double>(step_us_) * 1e-6) {
+      dt_(static_cast<double>(step_us_) * 1e-6),
+      orbit_angle_(orbit_, step_us_, kOrbitAnchorSteps) {
   // validate() guarantees at most kMaxWheels; the min tells the compiler too (its allocation-size
   // warning cannot see the check).
   const std::size_t n = std::min(params_.wheels.size(), kMaxWheels);
@@ -322,6 +323,7 @@ void RigidBodyModel::setInitialConditions(const Quaternion& q_ib, const Vec3& om
   s.wheel_speed = wheel_speed.empty() ? std::vector<double>(numWheels(), 0.0) : wheel_speed;
   s.command_wheel_torque.assign(numWheels(), 0.0);
   state_ = std::move(s);
+  orbit_angle_.seek(0);
 }
 
 void RigidBodyModel::checkSizes(const State& state) const {
@@ -344,6 +346,7 @@ void RigidBodyModel::setState(const State& state) {
   for (double w : state.wheel_speed) requireFinite(w, "state.wheel_speed");
   for (double t : state.command_wheel_torque) requireFinite(t, "state.command_wheel_torque");
   state_ = state;
+  orbit_angle_.seek(state_.step_count);
 }
 
 bool RigidBodyModel::setCommand(const ActuatorCommand& command) {
@@ -646,14 +649,13 @@ void RigidBodyModel::stepWith() {
   const WheelVector<N> speed0 =
       Eigen::Map<const Eigen::Matrix<double, N, 1>>(state_.wheel_speed.data(), n);
 
-  // Orbit nadir at the stage times t0, t0 + h/2 (stages 2 and 3) and t0 + h: cos/sin at t0 and
-  // the angle-addition formulas with the constant n h/2 and n h (each result within a few ulp of
-  // its own sincos; nothing accumulates from step to step).
+  // Orbit nadir at the stage times t0, t0 + h/2 (stages 2 and 3) and t0 + h: cos/sin at t0
+  // (orbit_angle_) and the angle-addition formulas with the constant n h/2 and n h (a few ulp
+  // more).
   Vec3 nadir_i[3];
   const Vec3* nadir[3] = {nullptr, nullptr, nullptr};
   if (params_.disturbances.gravity_gradient) {
-    double c0 = 1.0, s0 = 0.0;
-    orbit_.argumentOfLatitude(time(), &c0, &s0);
+    const double c0 = orbit_angle_.cosU(), s0 = orbit_angle_.sinU();
     nadir_i[0] = orbit_.nadirFromAngle_i(c0, s0);
     nadir_i[1] = orbit_.nadirAhead_i(c0, s0, cos_half_step_, sin_half_step_);
     nadir_i[2] = orbit_.nadirAhead_i(c0, s0, cos_step_, sin_step_);
@@ -725,6 +727,7 @@ void RigidBodyModel::stepWith() {
                        k4.wheel_accel[j]);
   }
   ++state_.step_count;
+  orbit_angle_.next();
 }
 
 void RigidBodyModel::step() {
@@ -757,10 +760,10 @@ Truth RigidBodyModel::truthWith() const {
   Vec3 gravity_b;
   const double t = time();
   // The same nadir as the next step's first stage (so alpha_b is that stage's ω̇); the position
-  // from the same cos/sin is bit-identical to orbit_.position_i(t).
+  // from a true sincos, bit-identical to orbit_.position_i(t).
   double cos_u = 1.0, sin_u = 0.0;
   orbit_.argumentOfLatitude(t, &cos_u, &sin_u);
-  const Vec3 nadir_i = orbit_.nadirFromAngle_i(cos_u, sin_u);
+  const Vec3 nadir_i = orbit_.nadirFromAngle_i(orbit_angle_.cosU(), orbit_angle_.sinU());
   const Vec3* nadir = params_.disturbances.gravity_gradient ? &nadir_i : nullptr;
   evaluate<N>(nadir, state_.q_ib.coeffs(), state_.omega_b, speed, motor_torque, held.external_b,
               rates, &gravity_b);

@@ -31,6 +31,10 @@
 // Wheel limits: the motor torque is clipped to ±max_torque, then a speed limiter picks, within
 // that range, the torque closest to the command that keeps Ω_k + dt Ω̇_k within ±max_speed.
 // Time is an integer number of steps of an integer number of µs: no floating-point drift.
+// The orbit's argument of latitude at the step instants is carried by exact angle addition from
+// a true sincos every kOrbitAnchorSteps steps (OrbitAngleSteps: within kOrbitAnchorSteps × 3 ulp
+// = 3.3e-14 of sincos, a pure function of the step count); position_i in the truth is from its
+// own sincos.
 // Torque noise at step k is drawn from Random(stream seed + k): a pure function of (seed, k), so
 // a checkpoint needs no generator state.
 #pragma once
@@ -46,6 +50,8 @@ namespace attsim::dynamics {
 
 // The message carries num_wheels as int8.
 inline constexpr int kMaxWheelCount = 127;
+// [-] steps between true sincos evaluations of the orbit angle (angle addition in between).
+inline constexpr std::int64_t kOrbitAnchorSteps = 100;
 
 struct ReactionWheelParams {
   Vec3 axis_b = Vec3::UnitX();    // [-] spin axis, body frame (unit within 1e-3; normalised)
@@ -217,6 +223,9 @@ class RigidBodyModel {
   double gravity_coefficient_ = 0.0;  // [1/s^2] 3 μ / r³
   double cos_half_step_ = 1.0, sin_half_step_ = 0.0, cos_step_ = 1.0, sin_step_ = 0.0;
   State state_;
+  // cos/sin of the argument of latitude at state_.step_count (kept there by every state change):
+  // a true sincos every kOrbitAnchorSteps steps, angle addition in between (OrbitAngleSteps).
+  OrbitAngleSteps orbit_angle_;
 };
 
 }  // namespace attsim::dynamics

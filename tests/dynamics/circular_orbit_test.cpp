@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include "core/random.hpp"
 #include "dynamics/rigid_body_model.hpp"
@@ -188,6 +189,51 @@ TEST(GravityGradient, LagrangeStableAttitudeStaysBoundedOverSeveralOrbits) {
   EXPECT_LT(stable, kBoundedLibration);
   EXPECT_GT(torque_free, 0.3);
   EXPECT_GT(unstable, 0.5);
+}
+
+// OrbitAngleSteps carries cos/sin u by angle addition between true sincos anchors: over a whole
+// orbit its error stays within its documented bound, anchor_steps × 3 × 2⁻⁵³ (each addition: the
+// rounding of cos n h, ~1 ulp, plus the products' rounding), and it grows with the anchor spacing
+// as the bound says (the control case, 100× the spacing over the first 10^6 steps).
+TEST(CircularOrbit, OrbitAngleStepsStayWithinTheirBoundOfSincos) {
+  const CircularOrbit orbit(sunSynchronousLike());
+  constexpr std::int64_t kStepUs = 1000;
+  const auto worstError = [&](std::int64_t anchor_steps, std::int64_t steps) {
+    OrbitAngleSteps angle(orbit, kStepUs, anchor_steps);
+    double worst = 0.0;
+    for (std::int64_t k = 0; k <= steps; ++k, angle.next()) {
+      double c = 0.0, s = 0.0;
+      orbit.argumentOfLatitude(static_cast<double>(k * kStepUs) * 1e-6, &c, &s);
+      worst = std::max({worst, std::abs(angle.cosU() - c), std::abs(angle.sinU() - s)});
+    }
+    return worst;
+  };
+  const auto orbit_steps = static_cast<std::int64_t>(orbit.period() / (kStepUs * 1e-6)) + 1;
+  const double worst_100 = worstError(kOrbitAnchorSteps, orbit_steps);
+  const double worst_10000 = worstError(100 * kOrbitAnchorSteps, 1'000'000);
+  std::printf("orbit angle by addition: worst |Δcos|, |Δsin| %.2e (anchor %lld steps, 1 orbit), "
+              "%.2e (anchor %lld steps)\n",
+              worst_100, static_cast<long long>(kOrbitAnchorSteps), worst_10000,
+              static_cast<long long>(100 * kOrbitAnchorSteps));
+  const double ulp = std::ldexp(1.0, -53);
+  EXPECT_LE(worst_100, static_cast<double>(kOrbitAnchorSteps) * 3.0 * ulp);
+  EXPECT_LE(worst_10000, static_cast<double>(100 * kOrbitAnchorSteps) * 3.0 * ulp);
+  EXPECT_GT(worst_10000, worst_100);  // the error is the additions' (an anchor resets it)
+}
+
+// The value at a step is a pure function of the step: seek() lands on the same bits as stepping.
+TEST(CircularOrbit, OrbitAngleStepsSeekGivesTheSameBitsAsStepping) {
+  const CircularOrbit orbit(sunSynchronousLike());
+  OrbitAngleSteps walked(orbit, 1000, kOrbitAnchorSteps);
+  OrbitAngleSteps sought(orbit, 1000, kOrbitAnchorSteps);
+  for (std::int64_t k = 0; k <= 25'037; ++k, walked.next()) {
+    if (k % 997 == 0 || k % kOrbitAnchorSteps == kOrbitAnchorSteps - 1) {
+      sought.seek(k);
+      ASSERT_EQ(sought.step(), k);
+      const double a[2] = {sought.cosU(), sought.sinU()}, b[2] = {walked.cosU(), walked.sinU()};
+      ASSERT_EQ(std::memcmp(a, b, sizeof a), 0) << "step " << k;
+    }
+  }
 }
 
 }  // namespace

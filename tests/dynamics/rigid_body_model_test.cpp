@@ -528,6 +528,24 @@ TEST(RigidBodyModel, CheckpointRestoreContinuesByteIdentically) {
   EXPECT_EQ(restored.timeUs(), 20'000'000);
 }
 
+// The same from a checkpoint between two true sincos of the orbit angle (kOrbitAnchorSteps):
+// the restored model recomputes the carried angle of that step bit for bit.
+TEST(RigidBodyModel, CheckpointBetweenOrbitAngleAnchorsContinuesByteIdentically) {
+  const std::int64_t off_anchor = 10 * kOrbitAnchorSteps + 37;
+  RigidBodyModel original(fullFeatureParams());
+  original.setInitialConditions(Quaternion::fromAxisAngle(Vec3(1, 1, 0), 0.3),
+                                Vec3(0.01, -0.02, 0.005), {10.0, 20.0, -30.0, 5.0});
+  runScheduled(original, off_anchor);
+  const std::string checkpoint = original.state().serialize();
+  runScheduled(original, 3 * kOrbitAnchorSteps);
+  const std::string continued = original.state().serialize();
+
+  RigidBodyModel restored(fullFeatureParams());
+  restored.setState(State::deserialize(checkpoint));
+  runScheduled(restored, 3 * kOrbitAnchorSteps);
+  EXPECT_EQ(restored.state().serialize(), continued);
+}
+
 TEST(RigidBodyModel, StateBlobRoundTripsEveryBit) {
   State s;
   s.step_count = 123456789012LL;
