@@ -585,19 +585,23 @@ void RigidBodyModel::evaluateFixed(const Vec3* nadir_i, const Vec4& q_in, const 
   cross3(w, h, w_x_h);
   for (int i = 0; i < 3; ++i) net[i] = (torque[i] - w_x_h[i]) - rotor_torque_b[i];
   mulColMajor3<3>(inertia_spin_excluded_inv_b_.data(), net, omega_dot);
-  rates.omega_dot = Vec3(omega_dot[0], omega_dot[1], omega_dot[2]);
   // Ω̇_k = u_k / Jw_k − a_k·ω̇
+  double wheel_accel[N];
   for (int k = 0; k < N; ++k) {
     const double rotor_accel =
         rotor != nullptr ? rotor->accel[k] : rotor_torque[k] / wheel_inertia[k];
-    rates.wheel_accel[k] = rotor_accel - dot3(axes + 3 * k, omega_dot);
+    wheel_accel[k] = rotor_accel - dot3(axes + 3 * k, omega_dot);
   }
   // q̇ = ½ q ⊗ [ω_b; 0] (seed eq 8 with the pure quaternion's scalar 0, as quatRateFromBodyRate)
-  double q_x_w[3];
+  double q_x_w[3], q_dot[4];
   cross3(q, w, q_x_w);
   const double zero = 0.0;
-  for (int i = 0; i < 3; ++i) rates.q_dot[i] = ((q[3] * w[i] + zero * q[i]) + q_x_w[i]) * 0.5;
-  rates.q_dot[3] = (q[3] * zero - dot3(q, w)) * 0.5;
+  for (int i = 0; i < 3; ++i) q_dot[i] = ((q[3] * w[i] + zero * q[i]) + q_x_w[i]) * 0.5;
+  q_dot[3] = (q[3] * zero - dot3(q, w)) * 0.5;
+  // Stored last: nothing read above can alias the output.
+  for (int i = 0; i < 3; ++i) rates.omega_dot[i] = omega_dot[i];
+  for (int k = 0; k < N; ++k) rates.wheel_accel[k] = wheel_accel[k];
+  for (int i = 0; i < 4; ++i) rates.q_dot[i] = q_dot[i];
 }
 
 template <int N>
