@@ -273,6 +273,7 @@ RigidBodyModel::RigidBodyModel(Params params)
     spin_excluded_b -= wheel.inertia * wheel.axis_b * wheel.axis_b.transpose();
   }
   inertia_spin_excluded_inv_b_ = spin_excluded_b.inverse();
+  inv_wheel_inertia_ = wheel_inertia_.cwiseInverse();
   inv_inertia_axes_b_ = inertia_spin_excluded_inv_b_ * axes_b_;
   speed_gain_.resize(count);
   for (std::size_t k = 0; k < n; ++k) {
@@ -393,9 +394,9 @@ struct RigidBodyModel::StageRates {
 template <int N>
 struct RigidBodyModel::RotorTerms {  // fixed N only (a placeholder for Eigen::Dynamic)
   static constexpr int kSize = N == Eigen::Dynamic ? 1 : N;
-  double torque[kSize];    // [N m] u_k
-  double torque_b[3];      // [N m] Σ a_k u_k
-  double accel[kSize];     // [rad/s^2] u_k / Jw_k
+  double torque[kSize];  // [N m] u_k
+  double torque_b[3];    // [N m] Σ a_k u_k
+  double accel[kSize];   // [rad/s^2] u_k / Jw_k
 };
 
 RigidBodyModel::HeldTorques RigidBodyModel::heldTorques() const {
@@ -473,7 +474,7 @@ bool RigidBodyModel::applySpeedLimits(const WheelVector<N>& wheel_speed,
 namespace {
 
 // Sums in the order Eigen 3.4 (SSE2, no FMA) evaluates the expressions that evaluate<N> was first
-// written with, so that the straight-line kernel below gives the same bits: a strided row of a
+// written with, so that the straight-line kernel below gives the same sums: a strided row of a
 // small fixed-size product is reduced by halves (x0 + (x1 + x2), (x0 + x1) + (x2 + x3)), rows 0
 // and 1 of a column-major product accumulate column by column, a contiguous 3-vector dot product
 // is (x0 + x1) + x2.
@@ -519,14 +520,16 @@ bool RigidBodyModel::rotorTerms(const WheelVector<N>& motor_torque, RotorTerms<N
   for (int k = 0; k < N; ++k) {
     if (motor_torque[k] == 0.0 && std::signbit(motor_torque[k])) return false;
     terms.torque[k] = motor_torque[k];
-    terms.accel[k] = terms.torque[k] / wheel_inertia_[k];
+    terms.accel[k] = terms.torque[k] * inv_wheel_inertia_[k];
   }
   mulColMajor3<N>(axes_b_.data(), terms.torque, terms.torque_b);
   return true;
 }
 
 // evaluate<N> for a fixed wheel count, written out on plain doubles (no temporaries, the gravity
-// gradient inline); the same operations in the same order as the Eigen form kept for other counts.
+// gradient inline): the sums in the order of the Eigen form kept for other counts, but the
+// divisions by |q|² and Jw_k as products with reciprocals (a division's latency and throughput
+// cost far more than a product's; equal to rounding).
 template <int N>
 void RigidBodyModel::evaluateFixed(const Vec3* nadir_i, const Vec4& q_in, const Vec3& omega_in,
                                    const WheelVector<N>& wheel_speed,
@@ -558,7 +561,8 @@ void RigidBodyModel::evaluateFixed(const Vec3* nadir_i, const Vec4& q_in, const 
   for (int i = 0; i < 3; ++i) h[i] = j_omega[i] + axes_momentum[i];
   double torque[3] = {torque_external_b[0], torque_external_b[1], torque_external_b[2]};
   if (nadir_i != nullptr) {
-    // gravityGradientTorqueFromNadir_b(gravity_coefficient_, *nadir_i, q, J), written out.
+    // gravityGradientTorqueFromNadir_b(gravity_coefficient_, *nadir_i, q, J), written out
+    // (with · 1/|q|² for its / |q|²).
     const double v[3] = {(*nadir_i)[0], (*nadir_i)[1], (*nadir_i)[2]};
     const double norm2 = (q[0] * q[0] + q[2] * q[2]) + (q[1] * q[1] + q[3] * q[3]);
     const double rho[3] = {-q[0], -q[1], -q[2]};  // q* = [−ρ; q4], seed eq 9 with q*
@@ -568,7 +572,10 @@ void RigidBodyModel::evaluateFixed(const Vec3* nadir_i, const Vec4& q_in, const 
     for (int i = 0; i < 3; ++i) u[i] = q4 * v[i] + rho_x_v[i];
     const double rho_dot_v = dot3(rho, v);
     cross3(u, rho, u_x_rho);
-    for (int i = 0; i < 3; ++i) nadir_b[i] = (rho_dot_v * rho[i] + q4 * u[i] - u_x_rho[i]) / norm2;
+    const double inv_norm2 = 1.0 / norm2;
+    for (int i = 0; i < 3; ++i) {
+      nadir_b[i] = (rho_dot_v * rho[i] + q4 * u[i] - u_x_rho[i]) * inv_norm2;
+    }
     double j_nadir[3], gg[3];
     mulColMajor3<3>(inertia_b, nadir_b, j_nadir);
     cross3(nadir_b, j_nadir, gg);
@@ -589,7 +596,7 @@ void RigidBodyModel::evaluateFixed(const Vec3* nadir_i, const Vec4& q_in, const 
   double wheel_accel[N];
   for (int k = 0; k < N; ++k) {
     const double rotor_accel =
-        rotor != nullptr ? rotor->accel[k] : rotor_torque[k] / wheel_inertia[k];
+        rotor != nullptr ? rotor->accel[k] : rotor_torque[k] * inv_wheel_inertia_[k];
     wheel_accel[k] = rotor_accel - dot3(axes + 3 * k, omega_dot);
   }
   // q̇ = ½ q ⊗ [ω_b; 0] (seed eq 8 with the pure quaternion's scalar 0, as quatRateFromBodyRate)
@@ -712,11 +719,11 @@ void RigidBodyModel::stepWith() {
   for (int i = 0; i < 4; ++i) {
     q1[i] = combine(q0[i], k1.q_dot[i], k2.q_dot[i], k3.q_dot[i], k4.q_dot[i]);
   }
-  if (params_.normalize_quaternion) {  // as Eigen's normalize(): x / sqrt(|x|²) if |x|² > 0
+  if (params_.normalize_quaternion) {  // x · (1 / sqrt(|x|²)) if |x|² > 0 (one division)
     const double norm2 = (q1[0] * q1[0] + q1[2] * q1[2]) + (q1[1] * q1[1] + q1[3] * q1[3]);
     if (norm2 > 0.0) {
-      const double norm = std::sqrt(norm2);
-      for (double& c : q1) c = c / norm;
+      const double inv_norm = 1.0 / std::sqrt(norm2);
+      for (double& c : q1) c = c * inv_norm;
     }
   }
   state_.q_ib = Quaternion(q1[0], q1[1], q1[2], q1[3]);

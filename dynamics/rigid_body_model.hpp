@@ -210,6 +210,7 @@ class RigidBodyModel {
   double dt_;                                        // [s] step_us_ × 1e-6
   Eigen::Matrix<double, 3, Eigen::Dynamic> axes_b_;  // columns a_k
   Eigen::VectorXd wheel_inertia_;                    // Jw_k
+  Eigen::VectorXd inv_wheel_inertia_;                // 1 / Jw_k
   Eigen::VectorXd friction_;                         // c_k
   Eigen::VectorXd max_torque_;                       // [N m] per wheel
   Eigen::VectorXd speed_gain_;  // ∂Ω̇_k/∂τ_k = 1/Jw_k + a_kᵀ J_s⁻¹ a_k, for the speed limit
