@@ -325,6 +325,7 @@ void RigidBodyModel::setInitialConditions(const Quaternion& q_ib, const Vec3& om
   s.command_wheel_torque.assign(numWheels(), 0.0);
   state_ = std::move(s);
   orbit_angle_.seek(0);
+  first_stage_step_ = -1;
 }
 
 void RigidBodyModel::checkSizes(const State& state) const {
@@ -348,6 +349,7 @@ void RigidBodyModel::setState(const State& state) {
   for (double t : state.command_wheel_torque) requireFinite(t, "state.command_wheel_torque");
   state_ = state;
   orbit_angle_.seek(state_.step_count);
+  first_stage_step_ = -1;
 }
 
 bool RigidBodyModel::setCommand(const ActuatorCommand& command) {
@@ -361,6 +363,7 @@ bool RigidBodyModel::setCommand(const ActuatorCommand& command) {
   }
   state_.command_torque_b = command.torque_b;
   state_.command_wheel_torque = command.wheel_torque;
+  first_stage_step_ = -1;
   return true;
 }
 
@@ -369,6 +372,7 @@ bool RigidBodyModel::setExternalTorque(const Vec3& torque_b) {
     if (!finiteAndBounded(torque_b[i], params_.max_command_magnitude)) return false;
   }
   state_.external_torque_b = torque_b;
+  first_stage_step_ = -1;
   return true;
 }
 
@@ -682,10 +686,29 @@ void RigidBodyModel::stepWith() {
 
   // Classical RK4 (stage weights 1/6, 1/3, 1/3, 1/6).
   StageRates<N> k1, k2, k3, k4;
-  evaluate<N>(nadir[0], q0, w0, speed0, motor_torque, held.external_b, k1, nullptr, rotor);
-  if (n > 0 && applySpeedLimits<N>(speed0, motor_torque, k1) && rotor != nullptr) {
-    if constexpr (N != Eigen::Dynamic) {
-      if (!rotorTerms<N>(motor_torque, rotor_terms)) rotor = nullptr;
+  bool first_stage_known = false;
+  if constexpr (N != Eigen::Dynamic) {
+    if (first_stage_step_ == state_.step_count) {  // truth() evaluated it (first_stage_)
+      first_stage_known = true;
+      k1.q_dot = first_stage_.q_dot;
+      k1.omega_dot = first_stage_.omega_dot;
+      bool limited = false;
+      for (int k = 0; k < N; ++k) {
+        k1.wheel_accel[k] = first_stage_.wheel_accel[k];
+        limited = limited || first_stage_.motor_torque[k] != motor_torque[k];
+        motor_torque[k] = first_stage_.motor_torque[k];
+      }
+      if (limited && rotor != nullptr && !rotorTerms<N>(motor_torque, rotor_terms)) {
+        rotor = nullptr;
+      }
+    }
+  }
+  if (!first_stage_known) {
+    evaluate<N>(nadir[0], q0, w0, speed0, motor_torque, held.external_b, k1, nullptr, rotor);
+    if (n > 0 && applySpeedLimits<N>(speed0, motor_torque, k1) && rotor != nullptr) {
+      if constexpr (N != Eigen::Dynamic) {
+        if (!rotorTerms<N>(motor_torque, rotor_terms)) rotor = nullptr;
+      }
     }
   }
   // The stage states and the combination element by element (the same operations, in the
@@ -779,6 +802,16 @@ Truth RigidBodyModel::truthWith() const {
   evaluate<N>(nadir, state_.q_ib.coeffs(), state_.omega_b, speed, motor_torque, held.external_b,
               rates, &gravity_b);
   if (n > 0) applySpeedLimits<N>(speed, motor_torque, rates);
+  if constexpr (N != Eigen::Dynamic) {
+    static_assert(N <= FirstStage::kMaxFixedWheels, "FirstStage holds the fixed wheel counts");
+    first_stage_.q_dot = rates.q_dot;
+    first_stage_.omega_dot = rates.omega_dot;
+    for (int k = 0; k < N; ++k) {
+      first_stage_.wheel_accel[k] = rates.wheel_accel[k];
+      first_stage_.motor_torque[k] = motor_torque[k];
+    }
+    first_stage_step_ = state_.step_count;
+  }
 
   Truth out;
   out.step_count = state_.step_count;

@@ -227,6 +227,19 @@ class RigidBodyModel {
   // cos/sin of the argument of latitude at state_.step_count (kept there by every state change):
   // a true sincos every kOrbitAnchorSteps steps, angle addition in between (OrbitAngleSteps).
   OrbitAngleSteps orbit_angle_;
+  // truth() evaluates the next step's first RK4 stage (rates after the speed limiter, and the
+  // limited motor torques); step() reuses them while nothing has changed in between (3 or 4
+  // wheels): the same bits. Every state or input change clears it. (truth() writes it: a model
+  // is used by one thread at a time.)
+  struct FirstStage {
+    static constexpr int kMaxFixedWheels = 4;
+    Vec4 q_dot = Vec4::Zero();
+    Vec3 omega_dot = Vec3::Zero();
+    double wheel_accel[kMaxFixedWheels] = {};
+    double motor_torque[kMaxFixedWheels] = {};
+  };
+  mutable FirstStage first_stage_;
+  mutable std::int64_t first_stage_step_ = -1;  // the step_count it belongs to; -1: none
 };
 
 }  // namespace attsim::dynamics

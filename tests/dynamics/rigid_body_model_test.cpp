@@ -546,6 +546,47 @@ TEST(RigidBodyModel, CheckpointBetweenOrbitAngleAnchorsContinuesByteIdentically)
   EXPECT_EQ(restored.state().serialize(), continued);
 }
 
+// truth() evaluates the next step's first RK4 stage, which step() reuses while nothing changed:
+// calling truth() (between any input and state changes) must not change a single bit.
+TEST(RigidBodyModel, TruthBetweenStepsDoesNotChangeTheTrajectory) {
+  Params params = fullFeatureParams();
+  params.wheels = pyramidWheels(0.0);  // frictionless: the once-per-step rotor terms too
+  for (auto& wheel : params.wheels) wheel.max_speed = 25.0;  // the speed limiter engages
+  RigidBodyModel plain(params), observed(params);
+  for (RigidBodyModel* model : {&plain, &observed}) {
+    model->setInitialConditions(Quaternion::fromAxisAngle(Vec3(1, 1, 0), 0.3),
+                                Vec3(0.01, -0.02, 0.005), {20.0, -24.0, 24.9, 5.0});
+  }
+  for (std::int64_t i = 0; i < 5'000; ++i) {
+    if (i % 7 == 0) (void)observed.truth();  // reused by the next step
+    for (RigidBodyModel* model : {&plain, &observed}) {
+      if (i % 50 == 0) {  // a command after a truth: the reuse must be dropped
+        std::vector<double> torque(4);
+        for (std::size_t k = 0; k < 4; ++k) torque[k] = 0.08 * std::sin(1e-3 * i + double(k));
+        ASSERT_TRUE(model->setCommand({Vec3::Zero(), torque}));
+      }
+      if (i % 350 == 3) {
+        ASSERT_TRUE(model->setExternalTorque(Vec3(1e-5, 0.0, -2e-5)));
+      }
+    }
+    if (i % 23 == 0) (void)observed.truth();  // after the inputs changed: reused
+    if (i == 2'500) {  // a restore after a truth: the reuse must be dropped
+      (void)observed.truth();
+      const State s = plain.state();
+      plain.setState(s);
+      observed.setState(s);
+    }
+    plain.step();
+    observed.step();
+  }
+  EXPECT_EQ(observed.state().serialize(), plain.state().serialize());
+  double worst_fraction = 0.0;
+  for (double w : plain.state().wheel_speed) {
+    worst_fraction = std::max(worst_fraction, std::abs(w) / 25.0);
+  }
+  EXPECT_GT(worst_fraction, 0.99);  // the limiter was at work
+}
+
 TEST(RigidBodyModel, StateBlobRoundTripsEveryBit) {
   State s;
   s.step_count = 123456789012LL;
