@@ -221,6 +221,12 @@ TEST(LcmNodeIntegration, TwoProcessesExchangeTypedMessagesAndCountMalformedDatag
   EXPECT_EQ(got["decode_errors"].get<int>(), kMalformed);
   EXPECT_EQ(got["out_of_order"].get<int>(), 0);
   EXPECT_EQ(got["gaps_given_up"].get<int>(), 0);
+  // Its last heartbeat says STOPPING. It was sent before the process exited, but the observer
+  // may not have handled it yet when it saw the exit (the bare chroot's .ci/run of 7db6ba7 read
+  // RUNNING once): serve the bus until it comes.
+  observer.node().spinUntil(
+      [&] { return observer.latest("attsim-test-listener")->state == heartbeat_t::STATE_STOPPING; },
+      kRunTimeoutS);
   EXPECT_EQ(observer.latest("attsim-test-listener")->state, heartbeat_t::STATE_STOPPING);
   std::cout << "talker: " << sent.dump() << "\nlistener: " << got.dump() << std::endl;
 }
