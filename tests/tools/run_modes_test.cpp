@@ -257,10 +257,13 @@ TEST_F(RunModesTest, RealtimeRunOfThirtySecondsKeepsTheRealTimeFactorWithinOnePe
     return std::make_pair(at, best);
   };
   const double end_s = samples.back().first;
+  ASSERT_GT(end_s, 29.0) << "the run's truth ends early";
   const auto [t_a, late_a] = floorIn(kSkipStartupS, kSkipStartupS + kWindowS);
   const auto [t_b, late_b] = floorIn(end_s - kWindowS, end_s + 1.0);
+  // The floors are at least end_s - kSkipStartupS - 2 kWindowS (> 18 s) apart by construction;
+  // this used to assert > 20 s, which a first-window floor near 6 s and a last-window one near
+  // end - 5 s missed (19.5 s in a fresh-clone .ci/run of e457a5b).
   const double sim_span = t_b - t_a;
-  ASSERT_GT(sim_span, 20.0);
   const double rtf = sim_span / (sim_span + (late_b - late_a));
   constexpr double kRtfTolerance = 0.01;  // issue 7 item 9
   EXPECT_NEAR(rtf, 1.0, kRtfTolerance);
