@@ -132,26 +132,17 @@ class Mekf {
     const HistoryEntry& back() const { return (*this)[size_ - 1]; }
     void push_back(const HistoryEntry& entry) {
       if (size_ == buffer_.size()) {
-        // Capacity a power of two (index by mask), doubled; `entry` may be one of ours.
-        std::vector<HistoryEntry> bigger(buffer_.empty() ? 16 : 2 * buffer_.size());
-        for (std::size_t i = 0; i < size_; ++i) bigger[i] = (*this)[i];
-        bigger[size_] = entry;
-        buffer_.swap(bigger);
-        head_ = 0;
+        const HistoryEntry copy = entry;  // `entry` may be one of ours: growing moves it
+        grow();
+        (*this)[size_++] = copy;
       } else {
-        (*this)[size_] = entry;
+        (*this)[size_++] = entry;
       }
-      ++size_;
     }
     // Appends a slot (its old contents, or default-constructed) and returns it: filled in place,
     // no HistoryEntry temporary to copy. References into the ring are invalid afterwards.
     HistoryEntry& push_back_slot() {
-      if (size_ == buffer_.size()) {
-        std::vector<HistoryEntry> bigger(buffer_.empty() ? 16 : 2 * buffer_.size());
-        for (std::size_t i = 0; i < size_; ++i) bigger[i] = (*this)[i];
-        buffer_.swap(bigger);
-        head_ = 0;
-      }
+      if (size_ == buffer_.size()) grow();
       return (*this)[size_++];
     }
     void pop_front() {
@@ -160,6 +151,13 @@ class Mekf {
     }
 
    private:
+    // Capacity a power of two (index by mask), doubled; the entries moved to the front.
+    void grow() {
+      std::vector<HistoryEntry> bigger(buffer_.empty() ? 16 : 2 * buffer_.size());
+      for (std::size_t i = 0; i < size_; ++i) bigger[i] = (*this)[i];
+      buffer_.swap(bigger);
+      head_ = 0;
+    }
     std::vector<HistoryEntry> buffer_;
     std::size_t head_ = 0;
     std::size_t size_ = 0;
