@@ -106,6 +106,7 @@ int runControllerProcess(int argc, char** argv, const ControllerProgram& program
   const bool use_truth = config.estimator == EstimatorKind::kTruth;
 
   NodeConfig node_config = nodeConfigFrom(options, program.name);
+  node_config.kernel_channel_filter = true;  // every subscription through LcmNode (issue 9)
   if (lockstep) node_config.publisher_id = options.instance;  // deterministic (protocol.md)
   std::unique_ptr<LcmNode> node_ptr;
   try {

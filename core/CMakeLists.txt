@@ -19,7 +19,7 @@ target_link_libraries(attsim_message_checks PUBLIC attsim_lcmtypes PRIVATE attsi
 # heartbeat), the common CLI options and logging set-up, clocks, network-namespace guard.
 # Owner: plumbing.
 add_library(attsim_node STATIC lcm_node.cpp cli.cpp clock.cpp network_namespace.cpp realtime_sched.cpp
-  receive_memory.cpp)
+  receive_memory.cpp kernel_channel_filter.cpp)
 target_include_directories(attsim_node PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(attsim_node
   PUBLIC attsim_lcmtypes attsim_message_checks attsim_math spdlog::spdlog CLI11::CLI11

@@ -11,10 +11,12 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <iterator>
 #include <limits>
 #include <map>
 
 #include "core/channels.hpp"
+#include "core/kernel_channel_filter.hpp"
 #include "core/receive_memory.hpp"
 
 namespace attsim {
@@ -32,7 +34,8 @@ constexpr double kLogIntervalS = 1.0;  // [s] at most one log line per key per s
 std::int64_t saturatingAdd(std::int64_t a, std::int64_t b) {
   std::int64_t sum = 0;
   if (!__builtin_add_overflow(a, b, &sum)) return sum;
-  return b > 0 ? std::numeric_limits<std::int64_t>::max() : std::numeric_limits<std::int64_t>::min();
+  return b > 0 ? std::numeric_limits<std::int64_t>::max()
+               : std::numeric_limits<std::int64_t>::min();
 }
 
 // A new publisher_id on a newest_publisher_only channel retires the stream followed so far (a
@@ -43,7 +46,7 @@ std::int64_t saturatingAdd(std::int64_t a, std::int64_t b) {
 // plus twice the wall time since that newest time was seen (realtime: a restart takes wall time,
 // during which simulation time goes on at 1x).
 constexpr std::int64_t kRestartMaxLeadUs = 10'000'000;  // [us]
-constexpr double kRestartLeadPerWallS = 2.0;             // [s sim / s wall]
+constexpr double kRestartLeadPerWallS = 2.0;            // [s sim / s wall]
 
 // header.sim_utime read off the wire: every attsim message opens with header_t (int64 utime,
 // sim_utime, seq, publisher_id; big-endian) after the 8-byte fingerprint (tests/faults/
@@ -156,9 +159,16 @@ LcmNode::LcmNode(NodeConfig config)
     throw NodeError(std::string("pipe2 failed: ") + std::strerror(errno));
   }
   if (config_.install_signal_handlers) installStopSignalHandlers();
+  if (config_.kernel_channel_filter) {
+    const char* env = std::getenv("ATTSIM_KERNEL_CHANNEL_FILTER");
+    filter_port_ = udpmPort(url_);
+    filter_possible_ = filter_port_ != 0 && !(env != nullptr && std::string(env) == "0");
+    // Before the first subscription, which makes LCM's receive socket.
+    if (filter_possible_) sockets_before_ = udpSocketsBoundTo(filter_port_);
+  }
   if (config_.serve_resend_requests) {
     lcm::Subscription* sub =
-        lcm_.subscribeFunction(channelName(channels::kResend), &LcmNode::onResendRequest, this);
+        subscribeFunction(channelName(channels::kResend), &LcmNode::onResendRequest, this);
     if (sub != nullptr) sub->setQueueCapacity(1000);
   }
   if (config_.heartbeat_period_s > 0.0) {
@@ -185,7 +195,56 @@ void LcmNode::addSubscription(std::unique_ptr<detail::SubscriptionBase> subscrip
     throw NodeError("LCM refused subscription to '" + subscription->pattern() + "'");
   }
   sub->setQueueCapacity(subscription->options().queue_capacity);
+  filterAfterSubscribing(subscription->pattern());
   subscriptions_.push_back(std::move(subscription));
+}
+
+void LcmNode::filterAfterSubscribing(const std::string& pattern) {
+  if (!filter_possible_) return;
+  if (!isLiteralChannel(pattern)) {
+    giveUpKernelFilter("'" + pattern + "' is a pattern, not a channel name");
+    return;
+  }
+  if (filter_fd_ < 0) {
+    const std::vector<int> now = udpSocketsBoundTo(filter_port_);
+    std::vector<int> fresh;
+    std::set_difference(now.begin(), now.end(), sockets_before_.begin(), sockets_before_.end(),
+                        std::back_inserter(fresh));
+    if (fresh.size() != 1) {
+      giveUpKernelFilter(std::to_string(fresh.size()) + " new sockets on port " +
+                         std::to_string(filter_port_) + " after LCM's first subscription");
+      return;
+    }
+    filter_fd_ = fresh.front();
+  }
+  if (std::find(filter_channels_.begin(), filter_channels_.end(), pattern) ==
+      filter_channels_.end()) {
+    filter_channels_.push_back(pattern);
+  }
+  std::string error;
+  if (!attachSocketFilter(
+          filter_fd_, channelFilterProgram(filter_channels_, kUdpFilterPayloadOffset), &error)) {
+    giveUpKernelFilter(error);
+    return;
+  }
+  spdlog::debug("{}: kernel keeps {} channel(s) on LCM's socket (fd {}), newest {}",
+                config_.process_name, filter_channels_.size(), filter_fd_, pattern);
+}
+
+void LcmNode::giveUpKernelFilter(const std::string& why) {
+  if (filter_fd_ >= 0 && !detachSocketFilter(filter_fd_)) {
+    // Left attached it would drop a channel now subscribed: no run may go on like that.
+    throw NodeError("cannot remove the kernel channel filter: " +
+                    std::string(std::strerror(errno)));
+  }
+  filter_possible_ = false;
+  filter_fd_ = -1;
+  filter_channels_.clear();
+  spdlog::debug("{}: no kernel channel filter: {}", config_.process_name, why);
+}
+
+std::vector<std::string> LcmNode::kernelFilterChannels() const {
+  return filter_fd_ >= 0 ? filter_channels_ : std::vector<std::string>{};
 }
 
 void LcmNode::onRawMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel,

@@ -112,6 +112,12 @@ struct NodeConfig {
   bool install_signal_handlers = true;  // SIGINT/SIGTERM make spin() return
   std::int64_t publisher_id = 0;        // [-] header.publisher_id; 0: the start time in us (unique
                                         //     per process). Lockstep: NodeOptions::instance
+  // udpm: have the kernel drop datagrams of channels this node does not subscribe to, so LCM's
+  // receive thread does not wake for them (core/kernel_channel_filter.hpp). Only for a process
+  // whose every subscription goes through subscribe() / subscribeFunction() below (not through
+  // lcm() directly: the filter would drop that channel) and names a literal channel; a regex
+  // pattern turns it off. $ATTSIM_KERNEL_CHANNEL_FILTER=0 turns it off too.
+  bool kernel_channel_filter = false;
 };
 
 // Node configuration from the common command-line options.
@@ -259,6 +265,20 @@ class LcmNode {
                                                                      std::move(handler)));
   }
 
+  // Raw LCM subscription on a full channel name (prefix included), known to the kernel filter.
+  template <class Context>
+  lcm::Subscription* subscribeFunction(const std::string& full_channel,
+                                       void (*handler)(const lcm::ReceiveBuffer*,
+                                                       const std::string&, Context*),
+                                       Context* context) {
+    lcm::Subscription* sub = lcm_.subscribeFunction(full_channel, handler, context);
+    if (sub != nullptr) filterAfterSubscribing(full_channel);
+    return sub;
+  }
+
+  // The channels the kernel filter keeps (full names), empty when no filter is attached.
+  std::vector<std::string> kernelFilterChannels() const;
+
   // Publishes a copy of msg on prefix + channel with header.utime (wall us), header.seq (+1 per
   // channel from 0) and header.publisher_id filled in; header.sim_utime is the caller's.
   // Returns the seq given, or -1 if it could not be encoded. A failed lcm publish still
@@ -358,6 +378,10 @@ class LcmNode {
   }
 
   void addSubscription(std::unique_ptr<detail::SubscriptionBase> subscription);
+  // After LCM subscribed to pattern: (re)attaches the kernel filter with it, or gives the filter
+  // up (a regex pattern; LCM's socket not found).
+  void filterAfterSubscribing(const std::string& pattern);
+  void giveUpKernelFilter(const std::string& why);
   static void onRawMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
                            detail::SubscriptionBase* subscription);
   static void onResendRequest(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
@@ -391,7 +415,15 @@ class LcmNode {
   std::int64_t start_utime_ = 0;
   std::int64_t publisher_id_ = 0;       // data messages (lockstep: deterministic --instance)
   std::int64_t wall_publisher_id_ = 0;  // heartbeats and resend requests: unique start time
-  int wake_pipe_[2] = {-1, -1};  // stop() writes here to wake ppoll from another thread
+  int wake_pipe_[2] = {-1, -1};         // stop() writes here to wake ppoll from another thread
+  // Kernel channel filter: wanted and still possible; the udpm port; the UDP sockets bound to it
+  // before LCM made its receive socket (at the first subscription), then that socket (LCM owns
+  // it) and the channels kept.
+  bool filter_possible_ = false;
+  std::uint16_t filter_port_ = 0;
+  std::vector<int> sockets_before_;
+  int filter_fd_ = -1;
+  std::vector<std::string> filter_channels_;
   std::atomic<bool> stop_requested_{false};
   std::exception_ptr pending_exception_;
 

@@ -558,6 +558,7 @@ int runMain(int argc, char** argv) {
 
   NodeConfig config = nodeConfigFrom(options, dynamics::kProcessName);
   config.history_depth = std::max(config.history_depth, dynamics::kTruthHistoryDepth);
+  config.kernel_channel_filter = true;  // every subscription through LcmNode (issue 9)
   // Lockstep payloads must not depend on the wall clock, the publisher id included (protocol.md).
   if (mode == ClockMode::Lockstep) config.publisher_id = options.instance;
   if (mode == ClockMode::Realtime) {

@@ -95,6 +95,7 @@ int run(const NodeOptions& options) {
   NodeConfig node_config = nodeConfigFrom(options, kProcess);
   node_config.lcm_url = config.lcm_url;
   node_config.prefix = config.prefix;
+  node_config.kernel_channel_filter = true;  // every subscription through LcmNode (issue 9)
   const bool lockstep = config.clock == ClockMode::Lockstep;
   // Lockstep payloads are deterministic, header.publisher_id included (protocol.md).
   if (lockstep) node_config.publisher_id = options.instance;

@@ -441,6 +441,7 @@ int runSimulation(const RunOptions& options) {
   node_config.prefix = prefix;
   node_config.install_signal_handlers = false;
   node_config.serve_resend_requests = false;
+  node_config.kernel_channel_filter = true;  // every subscription through LcmNode (issue 9)
   std::optional<LcmNode> node_holder;
   try {
     node_holder.emplace(node_config);
@@ -532,7 +533,7 @@ int runSimulation(const RunOptions& options) {
   std::set<std::string> heartbeat_channels{node.channelName(channels::kHeartbeat)};
   for (const Craft& craft : crafts) heartbeat_channels.insert(craft.prefix + channels::kHeartbeat);
   for (const std::string& channel : heartbeat_channels) {
-    node.lcm().subscribeFunction(channel, &HeartbeatSink::onMessage, &heartbeat_sink);
+    node.subscribeFunction(channel, &HeartbeatSink::onMessage, &heartbeat_sink);
   }
   // Simulation time comes from the dynamics' heartbeats only (above; the dynamics also sends one
   // the moment its run loop ends, so the end is seen at once). The launcher used to decode every
@@ -562,10 +563,9 @@ int runSimulation(const RunOptions& options) {
   for (const Craft& craft : crafts) craft_prefixes.push_back(craft.prefix);
   FleetRelay relay{&node.lcm(), craft_prefixes};
   if (fleet_run && has_logger) {
-    node.lcm().subscribeFunction(node.channelName(channels::kLogProgress),
-                                 &FleetRelay::onLogProgress, &relay);
-    node.lcm().subscribeFunction(node.channelName(channels::kResend), &FleetRelay::onResend,
-                                 &relay);
+    node.subscribeFunction(node.channelName(channels::kLogProgress), &FleetRelay::onLogProgress,
+                           &relay);
+    node.subscribeFunction(node.channelName(channels::kResend), &FleetRelay::onResend, &relay);
   }
 
   Progress progress(options.progress, duration_s);

@@ -22,3 +22,8 @@ gtest_discover_tests(receive_memory_tests)
 add_executable(realtime_sched_tests realtime_sched_test.cpp)
 target_link_libraries(realtime_sched_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
 gtest_discover_tests(realtime_sched_tests)
+
+# The kernel channel filter's BPF program, run by the kernel on AF_UNIX sockets (owner: perf).
+add_executable(kernel_channel_filter_tests kernel_channel_filter_test.cpp)
+target_link_libraries(kernel_channel_filter_tests PRIVATE attsim_node GTest::gtest_main attsim_warnings)
+gtest_discover_tests(kernel_channel_filter_tests)

@@ -22,6 +22,19 @@ foreach(case
     TIMEOUT 120 LABELS integration)
 endforeach()
 
+# LcmNode's kernel channel filter over real udpm, one namespace per case (owner: perf).
+add_executable(kernel_channel_filter_udpm_tests kernel_channel_filter_test.cpp)
+target_link_libraries(kernel_channel_filter_udpm_tests PRIVATE attsim_node GTest::gtest attsim_warnings)
+foreach(case
+    SubscribedChannelsArriveAndTheKernelDropsTheRest
+    APatternSubscriptionRemovesTheFilter
+    OffByDefaultAndByTheEnvironment
+    TwoNodesInOneProcessEachFilterTheirOwnSocket)
+  attsim_add_netns_test(NAME KernelChannelFilterUdpm.${case}
+    COMMAND kernel_channel_filter_udpm_tests --gtest_filter=KernelChannelFilterUdpm.${case}
+    TIMEOUT 60 LABELS integration)
+endforeach()
+
 # The guard itself: outside a private namespace every test program refuses (exit 3) before it
 # opens a socket. Runs the programs directly, on purpose without netns-run.
 add_test(NAME LcmNodeIntegration.ProgramsRefuseToRunOnTheHostNetwork
