@@ -214,8 +214,12 @@ std::string contractProblem(const header_t& m) {
 // corrupt: the fuzzers found ~1e185 rad/s poisoning the sensors' and controllers' state.
 constexpr double kMaxPlausibleBodyRateRadS = 1000.0;
 
-// contractProblem(m).empty() for ATT_TRUTH, without any std::string (one per truth instant):
-// the same conditions as below.
+}  // namespace
+
+namespace detail {
+
+// truthContractText(m).empty() without any std::string (one per truth instant): the same
+// conditions (TruthFastCheckAgreesWithTheNamedChecks keeps them equal).
 bool truthContractHolds(const attitude_truth_t& m) {
   const header_t& h = m.header;
   if (!(h.utime >= 0 && h.sim_utime >= 0 && h.seq >= 0)) return false;
@@ -232,8 +236,7 @@ bool truthContractHolds(const attitude_truth_t& m) {
   return true;
 }
 
-std::string contractProblem(const attitude_truth_t& m) {
-  if (truthContractHolds(m)) return {};
+std::string truthContractText(const attitude_truth_t& m) {
   // Checked one after the other.
   std::string problem = headerProblem(m.header);
   if (problem.empty()) problem = unitQuaternionProblem("q_ib", m.q_ib, true);
@@ -256,6 +259,15 @@ std::string contractProblem(const attitude_truth_t& m) {
     }
   }
   return {};
+}
+
+}  // namespace detail
+
+namespace {
+
+std::string contractProblem(const attitude_truth_t& m) {
+  if (detail::truthContractHolds(m)) return {};
+  return detail::truthContractText(m);
 }
 
 std::string contractProblem(const gyro_t& m) {

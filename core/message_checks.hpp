@@ -242,6 +242,14 @@ inline constexpr double kUnitQuaternionTolerance = 1e-6;
 ATTSIM_FOR_EACH_MESSAGE_TYPE(ATTSIM_DECLARE_MESSAGE_CHECKS)
 #undef ATTSIM_DECLARE_MESSAGE_CHECKS
 
+namespace detail {
+// ATT_TRUTH's contract in two parts (firstContractViolation uses both): the check without text
+// that runs on every truth instant, and the checks one after the other that name what failed
+// (run only when the first fails). Declared for the test that keeps them equal.
+bool truthContractHolds(const attitude_truth_t& m);
+std::string truthContractText(const attitude_truth_t& m);
+}  // namespace detail
+
 // True when `text` is well-formed UTF-8 (RFC 3629: no overlongs, no surrogates, <= U+10FFFF).
 bool isValidUtf8(const std::string& text);
 

@@ -171,7 +171,7 @@ void truthToMessage(const Truth& truth, attitude_truth_t& msg) {
   msg.kinetic_energy = truth.kinetic_energy;
 }
 
-namespace {
+namespace detail {
 
 // Why an ACTUATOR_CMD is unusable (commandFromMessage), "" when it is usable.
 std::string commandProblem(const actuator_command_t& message, const Params& params) {
@@ -206,10 +206,12 @@ std::string commandProblem(const actuator_command_t& message, const Params& para
 }
 
 // commandProblem(message, params).empty() without building any text (one command per control
-// instant): the same conditions, in the same order.
+// instant): the same conditions, in the same order (CommandFastCheckAgreesWithTheNamedChecks).
 bool commandUsable(const actuator_command_t& message, const Params& params) {
   const double bound = params.max_command_magnitude;
-  auto usable = [bound](double value) { return std::isfinite(value) && !(std::fabs(value) > bound); };
+  auto usable = [bound](double value) {
+    return std::isfinite(value) && !(std::fabs(value) > bound);
+  };
   for (int i = 0; i < 3; ++i) {
     if (!usable(message.torque_b[i])) return false;
   }
@@ -224,11 +226,11 @@ bool commandUsable(const actuator_command_t& message, const Params& params) {
   return message.valid_from_sim_utime >= 0;
 }
 
-}  // namespace
+}  // namespace detail
 
 std::string commandFromMessage(const actuator_command_t& message, const Params& params,
                                ActuatorCommand* command) {
-  if (!commandUsable(message, params)) return commandProblem(message, params);
+  if (!detail::commandUsable(message, params)) return detail::commandProblem(message, params);
   command->torque_b = Vec3(message.torque_b[0], message.torque_b[1], message.torque_b[2]);
   command->wheel_torque = message.wheel_torque;
   return std::string();

@@ -55,6 +55,13 @@ void truthToMessage(const Truth& truth, attitude_truth_t& msg);
 std::string commandFromMessage(const actuator_command_t& message, const Params& params,
                                ActuatorCommand* command);
 
+namespace detail {
+// commandFromMessage's check in two parts: without text (every command), and the reason for a
+// command that fails it. Declared for the test that keeps them equal.
+bool commandUsable(const actuator_command_t& message, const Params& params);
+std::string commandProblem(const actuator_command_t& message, const Params& params);
+}  // namespace detail
+
 // What a checkpoint holds: the model state (exact) and the process's command bookkeeping.
 struct Checkpoint {
   State state;                                  // [-] RigidBodyModel::state(), bit exact

@@ -2,12 +2,16 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <initializer_list>
 #include <limits>
+#include <map>
 
 #include "core/message_checks.hpp"
+#include "core/random.hpp"
 #include "dynamics/dynamics_config.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -126,6 +130,48 @@ TEST(DynamicsConfig, CheckpointRoundTripRestoresTheRunBitForBit) {
   restored.advance(500);
   EXPECT_EQ(restored.state().serialize(), original.state().serialize());
   EXPECT_THROW(readCheckpoint(path), std::runtime_error);
+}
+
+// commandFromMessage checks every ACTUATOR_CMD without building text and names the reason only
+// for a refused one: both parts must agree on every command. Fields drawn on both sides of every
+// bound (magnitude, finiteness, wheel counts and vector sizes, valid_from); 200,000, seeded.
+TEST(DynamicsProcessConfig, CommandFastCheckAgreesWithTheNamedChecks) {
+  Random random(20261221);
+  auto pick = [&random](std::initializer_list<double> values) {
+    const auto n = static_cast<std::uint64_t>(values.size());
+    return *(values.begin() + static_cast<std::ptrdiff_t>(random.nextU64() % n));
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  int accepted = 0;
+  std::map<std::string, int> reasons;  // refusals by the field named first
+  for (int i = 0; i < 200'000; ++i) {
+    Params params;
+    params.max_command_magnitude = pick({1e3, 0.5});
+    params.wheels.resize(static_cast<std::size_t>(pick({0, 3, 4, 4})));
+    const double bound = params.max_command_magnitude;
+    auto value = [&] {
+      return pick({0.0, -0.0, 0.25, -bound, bound, bound * 1.0000001, nan, inf});
+    };
+    actuator_command_t message{};
+    for (double& t : message.torque_b) t = pick({0, 0, 1}) == 0 ? value() : 0.1;
+    message.num_wheels = static_cast<std::int8_t>(pick({0, 3, 4, 4, 4, -1, 5}));
+    const int size = pick({0, 0, 0, 1}) == 1 ? static_cast<int>(pick({0, 3, 4, 5}))
+                                             : std::max(0, static_cast<int>(message.num_wheels));
+    message.wheel_torque.resize(static_cast<std::size_t>(size));
+    for (double& t : message.wheel_torque) t = pick({0, 0, 0, 1}) == 1 ? value() : -0.01;
+    message.valid_from_sim_utime = static_cast<std::int64_t>(pick({0, 50'000, 50'000, -1}));
+    const bool fast = detail::commandUsable(message, params);
+    const std::string text = detail::commandProblem(message, params);
+    ASSERT_EQ(fast, text.empty()) << "command " << i << ": named checks say '" << text << "'";
+    if (fast) ++accepted;
+    if (!fast) ++reasons[text.substr(0, text.find_first_of(":["))];
+  }
+  // Acceptance and every one of the named checks drawn often enough to mean something.
+  EXPECT_GT(accepted, 1'000);
+  for (const char* field : {"torque_b", "wheel_torque", "num_wheels", "valid_from_sim_utime"}) {
+    EXPECT_GT(reasons[field], 100) << field;
+  }
 }
 
 }  // namespace

@@ -4,7 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <initializer_list>
 #include <limits>
+#include <map>
 
 #include "field_dump.hpp"
 #include "sample_messages.hpp"
@@ -301,6 +305,54 @@ TEST(MessageChecks, ContractCatchesRangesAndDisagreements) {
   attitude_estimate_t estimate = makeSample<attitude_estimate_t>(0);
   estimate.covariance[14] = -1e-12;  // third variance
   EXPECT_EQ(firstContractViolation(estimate).rfind("covariance[14]: ", 0), 0u);
+}
+
+// firstContractViolation(attitude_truth_t) runs a check without text on every truth and names
+// the failure only when it fails: the two must agree on every message, or a truth the named
+// checks refuse would be taken (or one they accept refused). Each field is drawn from values on
+// both sides of every bound the checks apply (and NaN); 200,000 messages, seeded.
+TEST(MessageChecks, TruthFastCheckAgreesWithTheNamedChecks) {
+  Random random(20261221);
+  auto pick = [&random](std::initializer_list<double> values) {
+    const auto n = static_cast<std::uint64_t>(values.size());
+    return *(values.begin() + static_cast<std::ptrdiff_t>(random.nextU64() % n));
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  int accepted = 0;
+  std::map<std::string, int> reasons;  // refusals by the field named first
+  for (int i = 0; i < 200'000; ++i) {
+    attitude_truth_t m{};
+    m.header.utime = static_cast<std::int64_t>(pick({0, 1, -1, 1.7e15}));
+    m.header.sim_utime = static_cast<std::int64_t>(pick({0, 1, -1, 5e5, 1e6, 2e6, 3.6e9}));
+    m.header.seq = static_cast<std::int64_t>(pick({0, 7, -1}));
+    // A unit quaternion, then maybe its norm or scalar sign spoiled.
+    double q[4] = {random.normal(), random.normal(), random.normal(), random.normal()};
+    const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    const double scale =
+        pick({1.0, 1.0, 1.0 + 0.9e-6, 1.0 - 0.9e-6, 1.0 + 1.1e-6, 1.0 - 1.1e-6, 0.0, nan, inf});
+    for (int k = 0; k < 4; ++k) m.q_ib[k] = q[k] / norm * scale;
+    if (pick({0, 0, 1}) == 1) m.q_ib[3] = -std::abs(m.q_ib[3]);
+    if (pick({0, 0, 1}) == 0) m.q_ib[3] = std::abs(m.q_ib[3]);
+    m.kinetic_energy = pick({0.0, -0.0, 1.5, -1e-300, nan, inf});
+    const double elapsed_s = std::max(1.0, static_cast<double>(m.header.sim_utime) * 1e-6);
+    for (int k = 0; k < 3; ++k) {
+      // Mostly within the bounds (six checks on three axes), else across or on them.
+      m.omega_b[k] = pick({0.0, 0.5, -2.0, 999.0, -1000.0, 1000.0, 1000.0000001, -1e185, nan, inf});
+      m.theta_b[k] = elapsed_s * pick({0.0, 0.5, -3.0, -999.0, 1000.0, 1000.0000001, -1e185, nan});
+    }
+    const bool fast = detail::truthContractHolds(m);
+    const std::string text = detail::truthContractText(m);
+    ASSERT_EQ(fast, text.empty()) << "message " << i << ": named checks say '" << text << "'";
+    if (fast) ++accepted;
+    if (!fast) ++reasons[text.substr(0, text.find_first_of(":["))];
+  }
+  // Acceptance and every one of the named checks drawn often enough to mean something.
+  EXPECT_GT(accepted, 1'000);
+  for (const char* field : {"header.utime", "header.sim_utime", "header.seq", "q_ib",
+                            "kinetic_energy", "omega_b", "theta_b"}) {
+    EXPECT_GT(reasons[field], 100) << field;
+  }
 }
 
 TEST(MessageChecks, ReadFingerprintIsBigEndian) {
