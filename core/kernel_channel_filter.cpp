@@ -172,7 +172,7 @@ std::uint16_t udpmPort(const std::string& url) {
   if (colon == std::string::npos) return 0;  // LCM 1.3.1 then leaves the port unset
   const std::string digits = network.substr(colon + 1);
   char* end = nullptr;
-  const long port = std::strtol(digits.c_str(), &end, 10);
+  const long port = std::strtol(digits.c_str(), &end, 0);  // as LCM reads it: 0x1df3 is 7667
   if (digits.empty() || *end != '\0' || port <= 0 || port > 65535) return 0;
   return static_cast<std::uint16_t>(port);
 }

@@ -189,49 +189,62 @@ LcmNode::~LcmNode() {
 
 void LcmNode::addSubscription(std::unique_ptr<detail::SubscriptionBase> subscription) {
   subscription->node = this;
+  const std::string pattern = subscription->pattern();
+  widenKernelFilter(pattern);
   lcm::Subscription* sub =
-      lcm_.subscribeFunction(subscription->pattern(), &LcmNode::onRawMessage, subscription.get());
-  if (sub == nullptr) {
-    throw NodeError("LCM refused subscription to '" + subscription->pattern() + "'");
-  }
+      lcm_.subscribeFunction(pattern, &LcmNode::onRawMessage, subscription.get());
+  if (sub == nullptr) throw NodeError("LCM refused subscription to '" + pattern + "'");
   sub->setQueueCapacity(subscription->options().queue_capacity);
-  filterAfterSubscribing(subscription->pattern());
+  // Kept before anything else may throw: LCM now holds a pointer to it.
   subscriptions_.push_back(std::move(subscription));
+  establishKernelFilter(pattern);
 }
 
-void LcmNode::filterAfterSubscribing(const std::string& pattern) {
-  if (!filter_possible_) return;
+void LcmNode::widenKernelFilter(const std::string& pattern) {
+  if (filter_fd_ < 0) return;
   if (!isLiteralChannel(pattern)) {
-    giveUpKernelFilter("'" + pattern + "' is a pattern, not a channel name");
+    giveUpKernelFilter("'" + pattern + "' is a pattern, not a channel name", false);
     return;
   }
-  if (filter_fd_ < 0) {
-    const std::vector<int> now = udpSocketsBoundTo(filter_port_);
-    std::vector<int> fresh;
-    std::set_difference(now.begin(), now.end(), sockets_before_.begin(), sockets_before_.end(),
-                        std::back_inserter(fresh));
-    if (fresh.size() != 1) {
-      giveUpKernelFilter(std::to_string(fresh.size()) + " new sockets on port " +
-                         std::to_string(filter_port_) + " after LCM's first subscription");
-      return;
-    }
-    filter_fd_ = fresh.front();
+  keepChannelInKernel(pattern);
+}
+
+void LcmNode::establishKernelFilter(const std::string& pattern) {
+  if (!filter_possible_ || filter_fd_ >= 0) return;
+  if (!isLiteralChannel(pattern)) {
+    giveUpKernelFilter("'" + pattern + "' is a pattern, not a channel name", false);
+    return;
   }
-  if (std::find(filter_channels_.begin(), filter_channels_.end(), pattern) ==
+  const std::vector<int> now = udpSocketsBoundTo(filter_port_);
+  std::vector<int> fresh;
+  std::set_difference(now.begin(), now.end(), sockets_before_.begin(), sockets_before_.end(),
+                      std::back_inserter(fresh));
+  if (fresh.size() != 1) {
+    giveUpKernelFilter(std::to_string(fresh.size()) + " new UDP sockets on port " +
+                           std::to_string(filter_port_) + " after LCM's first subscription",
+                       true);
+    return;
+  }
+  filter_fd_ = fresh.front();
+  keepChannelInKernel(pattern);
+}
+
+void LcmNode::keepChannelInKernel(const std::string& channel) {
+  if (std::find(filter_channels_.begin(), filter_channels_.end(), channel) ==
       filter_channels_.end()) {
-    filter_channels_.push_back(pattern);
+    filter_channels_.push_back(channel);
   }
   std::string error;
   if (!attachSocketFilter(
           filter_fd_, channelFilterProgram(filter_channels_, kUdpFilterPayloadOffset), &error)) {
-    giveUpKernelFilter(error);
+    giveUpKernelFilter(error, true);
     return;
   }
   spdlog::debug("{}: kernel keeps {} channel(s) on LCM's socket (fd {}), newest {}",
-                config_.process_name, filter_channels_.size(), filter_fd_, pattern);
+                config_.process_name, filter_channels_.size(), filter_fd_, channel);
 }
 
-void LcmNode::giveUpKernelFilter(const std::string& why) {
+void LcmNode::giveUpKernelFilter(const std::string& why, bool unexpected) {
   if (filter_fd_ >= 0 && !detachSocketFilter(filter_fd_)) {
     // Left attached it would drop a channel now subscribed: no run may go on like that.
     throw NodeError("cannot remove the kernel channel filter: " +
@@ -240,7 +253,12 @@ void LcmNode::giveUpKernelFilter(const std::string& why) {
   filter_possible_ = false;
   filter_fd_ = -1;
   filter_channels_.clear();
-  spdlog::debug("{}: no kernel channel filter: {}", config_.process_name, why);
+  if (unexpected) {
+    spdlog::info("{}: no kernel channel filter (every datagram wakes LCM's receive thread): {}",
+                 config_.process_name, why);
+  } else {
+    spdlog::debug("{}: no kernel channel filter: {}", config_.process_name, why);
+  }
 }
 
 std::vector<std::string> LcmNode::kernelFilterChannels() const {

@@ -271,8 +271,9 @@ class LcmNode {
                                        void (*handler)(const lcm::ReceiveBuffer*,
                                                        const std::string&, Context*),
                                        Context* context) {
+    widenKernelFilter(full_channel);
     lcm::Subscription* sub = lcm_.subscribeFunction(full_channel, handler, context);
-    if (sub != nullptr) filterAfterSubscribing(full_channel);
+    if (sub != nullptr) establishKernelFilter(full_channel);
     return sub;
   }
 
@@ -333,7 +334,9 @@ class LcmNode {
   // newly found missing seq numbers to the heartbeat's seq_gaps.
   void addSeqGaps(std::int64_t missing) { counters_.seq_gaps += missing; }
 
-  // The underlying LCM, e.g. for raw publish in tests or lcm::LogFile-free tools.
+  // The underlying LCM, e.g. for raw publish in tests or lcm::LogFile-free tools. With
+  // NodeConfig::kernel_channel_filter, subscribe through this node, never lcm() directly: the
+  // kernel would drop that channel.
   lcm::LCM& lcm() { return lcm_; }
 
  private:
@@ -378,10 +381,14 @@ class LcmNode {
   }
 
   void addSubscription(std::unique_ptr<detail::SubscriptionBase> subscription);
-  // After LCM subscribed to pattern: (re)attaches the kernel filter with it, or gives the filter
-  // up (a regex pattern; LCM's socket not found).
-  void filterAfterSubscribing(const std::string& pattern);
-  void giveUpKernelFilter(const std::string& why);
+  // Kernel channel filter. Before LCM subscribes to pattern: an attached filter is widened to it
+  // (or removed, for a regex), so nothing on the new channel is dropped once LCM takes it. After
+  // LCM's first subscription (which made its receive socket): the socket is found and the filter
+  // attached. giveUpKernelFilter removes it for good (logged at info when unexpected).
+  void widenKernelFilter(const std::string& pattern);
+  void establishKernelFilter(const std::string& pattern);
+  void keepChannelInKernel(const std::string& channel);
+  void giveUpKernelFilter(const std::string& why, bool unexpected);
   static void onRawMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel,
                            detail::SubscriptionBase* subscription);
   static void onResendRequest(const lcm::ReceiveBuffer* rbuf, const std::string& channel,

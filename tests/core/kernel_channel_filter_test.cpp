@@ -141,7 +141,8 @@ TEST(KernelChannelFilter, UdpmPortFromTheUrl) {
   EXPECT_EQ(udpmPort("udpm://239.255.76.68:7700"), 7700);
   EXPECT_EQ(udpmPort("udpm://"), 7667);
   EXPECT_EQ(udpmPort("udpm://?ttl=1"), 7667);
-  EXPECT_EQ(udpmPort("udpm://239.255.76.67"), 0);  // LCM 1.3.1 leaves the port unset
+  EXPECT_EQ(udpmPort("udpm://239.255.76.67"), 0);            // LCM 1.3.1 leaves the port unset
+  EXPECT_EQ(udpmPort("udpm://239.255.76.67:0x1df3"), 7667);  // LCM reads the port with base 0
   EXPECT_EQ(udpmPort("udpm://239.255.76.67:x"), 0);
   EXPECT_EQ(udpmPort("udpm://239.255.76.67:70000"), 0);
   EXPECT_EQ(udpmPort("memq://"), 0);

@@ -63,6 +63,32 @@ long long kernelDrops(int fd) {
   return -1;
 }
 
+// Udp RcvbufErrors of this namespace (/proc/net/snmp): datagrams dropped for a full receive
+// buffer, which the kernel also counts in a socket's drops. -1 if unreadable.
+long long rcvbufErrors() {
+  std::ifstream in("/proc/net/snmp");
+  std::vector<std::string> names;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("Udp: ", 0) != 0) continue;
+    std::istringstream fields(line.substr(5));
+    std::vector<std::string> f;
+    for (std::string field; fields >> field;) f.push_back(field);
+    if (names.empty()) {
+      names = f;
+      continue;
+    }
+    for (std::size_t i = 0; i < names.size() && i < f.size(); ++i) {
+      if (names[i] == "RcvbufErrors") return std::stoll(f[i]);
+    }
+  }
+  return -1;
+}
+
+// What the filter dropped on fd since (drops, rcvbuf) were read: its drops less overflows.
+long long filteredSince(int fd, long long drops, long long rcvbuf) {
+  return (kernelDrops(fd) - drops) - (rcvbufErrors() - rcvbuf);
+}
+
 struct RawCount {
   int messages = 0;
   std::size_t last_size = 0;
@@ -103,7 +129,9 @@ TEST(KernelChannelFilterUdpm, SubscribedChannelsArriveAndTheKernelDropsTheRest) 
   const int fd = receiverSocket();
   ASSERT_GE(fd, 0);
   const long long drops_before = kernelDrops(fd);
+  const long long rcvbuf_before = rcvbufErrors();
   ASSERT_GE(drops_before, 0);
+  ASSERT_GE(rcvbuf_before, 0);
 
   LcmNode publisher(publisherConfig());
   for (int i = 0; i < kCount; ++i) {
@@ -117,7 +145,7 @@ TEST(KernelChannelFilterUdpm, SubscribedChannelsArriveAndTheKernelDropsTheRest) 
   EXPECT_EQ(gyros, kCount);
   EXPECT_EQ(raw.messages, kCount);
   EXPECT_EQ(receiver.counters().seq_gaps, 0);
-  EXPECT_EQ(kernelDrops(fd) - drops_before, 3 * kCount);
+  EXPECT_EQ(filteredSince(fd, drops_before, rcvbuf_before), 3 * kCount);
 
   // Large messages go in fragments, only the first naming the channel: all are kept, and LCM
   // reassembles them (one on a subscribed channel arrives whole; one on another channel is
@@ -129,7 +157,7 @@ TEST(KernelChannelFilterUdpm, SubscribedChannelsArriveAndTheKernelDropsTheRest) 
   receiver.spinUntil([&] { return raw.messages == kCount + 1; }, kDeliveryTimeoutS);
   EXPECT_EQ(raw.messages, kCount + 1);
   EXPECT_EQ(raw.last_size, kBigBytes);
-  EXPECT_EQ(kernelDrops(fd) - drops_before, 3 * kCount);
+  EXPECT_EQ(filteredSince(fd, drops_before, rcvbuf_before), 3 * kCount);
 }
 
 TEST(KernelChannelFilterUdpm, APatternSubscriptionRemovesTheFilter) {
@@ -189,6 +217,7 @@ TEST(KernelChannelFilterUdpm, TwoNodesInOneProcessEachFilterTheirOwnSocket) {
   ASSERT_EQ(sockets.size(), 2u);
   // (raw_node's first subscription ran LCM's self test: gyro_node's socket dropped that.)
   const long long drops_before[2] = {kernelDrops(sockets[0]), kernelDrops(sockets[1])};
+  const long long rcvbuf_before = rcvbufErrors();
 
   LcmNode publisher(publisherConfig());
   for (int i = 0; i < kCount; ++i) {
@@ -203,6 +232,7 @@ TEST(KernelChannelFilterUdpm, TwoNodesInOneProcessEachFilterTheirOwnSocket) {
   EXPECT_EQ(gyros, kCount);
   EXPECT_EQ(raw.messages, kCount);
   // Each socket dropped the other node's channel: kCount datagrams each.
+  EXPECT_EQ(rcvbufErrors(), rcvbuf_before);  // else the counts below would include overflows
   EXPECT_EQ(kernelDrops(sockets[0]) - drops_before[0], kCount);
   EXPECT_EQ(kernelDrops(sockets[1]) - drops_before[1], kCount);
 }
