@@ -64,7 +64,8 @@ std::string raiseFifoPriority(int by) {
   if (sched_getscheduler(0) != SCHED_FIFO) return {};
   sched_param param{};
   if (sched_getparam(0, &param) != 0) return std::string("sched_getparam: ") + std::strerror(errno);
-  const int wanted = std::min(param.sched_priority + by, sched_get_priority_max(SCHED_FIFO));
+  const int wanted = std::clamp(param.sched_priority + by, sched_get_priority_min(SCHED_FIFO),
+                                sched_get_priority_max(SCHED_FIFO));
   if (wanted == param.sched_priority) return {};
   param.sched_priority = wanted;
   if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {

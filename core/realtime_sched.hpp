@@ -28,9 +28,9 @@ struct RealtimeSchedOptions {
 // RLIMIT_RTPRIO of at least 50)"); empty when everything asked for was applied.
 std::vector<std::string> applyRealtimeSched(const RealtimeSchedOptions& options);
 
-// If the calling thread runs at SCHED_FIFO, raises its priority by `by` (capped at the maximum)
-// for it and the threads it creates afterwards; SCHED_OTHER threads are left alone. Returns the
-// OS's refusal, empty otherwise.
+// If the calling thread runs at SCHED_FIFO, raises its priority by `by` (lowers it for by < 0;
+// kept within SCHED_FIFO's 1..99) for it and the threads it creates afterwards; SCHED_OTHER
+// threads are left alone. Returns the OS's refusal, empty otherwise.
 std::string raiseFifoPriority(int by);
 
 // The calling thread's scheduling, for logs: e.g. "SCHED_FIFO priority 50, timer slack 50000 ns".

@@ -18,6 +18,7 @@
 #include "core/clock.hpp"
 #include "core/lcm_node.hpp"
 #include "core/message_checks.hpp"
+#include "core/realtime_sched.hpp"
 #include "core/scenario.hpp"
 #include "core/sim_time.hpp"
 #include "logger/log_event_format.hpp"
@@ -62,8 +63,7 @@ class Recorder {
            const std::string& output, bool new_segment)
       : node_(node),
         options_(options),
-        writer_(output, static_cast<std::int64_t>(options.split_mb * 1024.0 * 1024.0),
-                new_segment),
+        writer_(output, static_cast<std::int64_t>(options.split_mb * 1024.0 * 1024.0), new_segment),
         // A restarted logger (a new segment) starts each stream at the first seq it hears: what
         // was published while no logger ran is in the previous part or, when the publishers'
         // resend histories no longer hold it, a hole `attsim log info` reports over the parts.
@@ -225,9 +225,10 @@ class Recorder {
 
   void reportAtExit() const {
     if (write_failed_) {
-      spdlog::error("the log is incomplete: writing stopped at sim time {:.6f} s ({}); {} events "
-                    "received after that were not written",
-                    attsim::microsToSeconds(failed_at_complete_), failure_, events_dropped_);
+      spdlog::error(
+          "the log is incomplete: writing stopped at sim time {:.6f} s ({}); {} events "
+          "received after that were not written",
+          attsim::microsToSeconds(failed_at_complete_), failure_, events_dropped_);
     }
     spdlog::info("wrote {} events, {} bytes in {} part(s) ending {}", writer_.eventsWritten(),
                  writer_.bytesWritten(), writer_.partCount(), writer_.currentPartPath());
@@ -303,7 +304,8 @@ class Recorder {
   // incompleteness held LOG_PROGRESS back.
   bool sequenced(std::int64_t publisher_id) const {
     constexpr std::int64_t kMaxLockstepInstance = 1'000'000;
-    constexpr std::int64_t kMaxPublisherAgeUs = 30LL * 24 * 3600 * 1'000'000;  // started <= 30 d ago
+    constexpr std::int64_t kMaxPublisherAgeUs =
+        30LL * 24 * 3600 * 1'000'000;                                // started <= 30 d ago
     constexpr std::int64_t kClockSlackUs = 24LL * 3600 * 1'000'000;  // clocks a day apart at most
     if (!lockstep_ || (publisher_id >= 1 && publisher_id <= kMaxLockstepInstance)) return true;
     return publisher_id >= node_.startUtime() - kMaxPublisherAgeUs &&
@@ -341,9 +343,10 @@ class Recorder {
     failure_ = what;
     failed_at_complete_ = std::max<std::int64_t>(tracker_.completeSimUtime(), 0);
     writer_.close();
-    spdlog::error("cannot write the log any more: {}; the log ends at sim time {:.6f} s ({} events)"
-                  "; the simulation goes on, the rest is NOT recorded",
-                  what, attsim::microsToSeconds(failed_at_complete_), writer_.eventsWritten());
+    spdlog::error(
+        "cannot write the log any more: {}; the log ends at sim time {:.6f} s ({} events)"
+        "; the simulation goes on, the rest is NOT recorded",
+        what, attsim::microsToSeconds(failed_at_complete_), writer_.eventsWritten());
     node_.setState(attsim::heartbeat_t::STATE_ERROR, note());
     // At once, not at the next 1 s heartbeat: a short run may end before that (the disk-full
     // test failed on a quiet machine: a 60 s lockstep run took 0.45 s).
@@ -367,7 +370,7 @@ class Recorder {
   LoggerOptions options_;
   attsim::logger::LogFileWriter writer_;
   SequenceTracker tracker_;
-  bool lockstep_ = false;  // lockstep: publisher ids are --instance numbers
+  bool lockstep_ = false;   // lockstep: publisher ids are --instance numbers
   bool restarted_ = false;  // a restart (--instance > 1): writes a new segment
   // [s wall] between a restarted logger's requests while it has heard no scheduled message.
   static constexpr double kRestartRequestS = 0.5;
@@ -381,11 +384,11 @@ class Recorder {
   }
   std::map<SequenceTracker::Key, HoleState> holes_;
   std::int64_t last_reported_complete_ = -1;
-  bool write_failed_ = false;            // a write or flush failed (disk full): nothing more is written
-  std::string failure_;                  // its error text
+  bool write_failed_ = false;  // a write or flush failed (disk full): nothing more is written
+  std::string failure_;        // its error text
   std::int64_t failed_at_complete_ = 0;  // [us sim] complete mark when it failed
   std::int64_t events_dropped_ = 0;      // [-] events received after the failure
-  std::int64_t gaps_in_heartbeat_ = 0;  // [-] tracker gaps already added to the node's seq_gaps
+  std::int64_t gaps_in_heartbeat_ = 0;   // [-] tracker gaps already added to the node's seq_gaps
   std::int64_t resend_requests_ = 0;
 };
 
@@ -433,6 +436,14 @@ int main(int argc, char** argv) {
     }
     if (options.output.empty()) {
       options.output = node_options.run_dir.empty() ? "log.lcm" : node_options.run_dir + "/log.lcm";
+    }
+    if (!lockstep) {
+      // At SCHED_FIFO (attsim run --realtime-priority) every process starts at one priority; the
+      // logger is off the control chain but wakes for every datagram, so it goes one below the
+      // rest and the chain preempts it (before LCM's receive thread is created: it inherits).
+      if (const std::string problem = attsim::raiseFifoPriority(-1); !problem.empty()) {
+        spdlog::warn("{}", problem);
+      }
     }
     attsim::NodeConfig config = attsim::nodeConfigFrom(node_options, "attsim-logger");
     config.lcm_url = withReceiveBuffer(attsim::resolveLcmUrl(config.lcm_url), options.recv_buf_mb);

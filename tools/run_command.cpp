@@ -35,8 +35,8 @@ struct CmdOptions {
   std::string prefix;
   std::string run_dir;
   std::string target;
-  std::vector<double> to;         // q_ib, scalar-last
-  std::vector<double> axis;       // slew: rotation axis (inertial); track spin: axis_i
+  std::vector<double> to;    // q_ib, scalar-last
+  std::vector<double> axis;  // slew: rotation axis (inertial); track spin: axis_i
   double angle_deg = 0.0;
   std::string reference = "nadir";
   double rate_rad_s = 0.0;
@@ -161,8 +161,7 @@ void addGuidanceVerb(CLI::App& cmd, const std::string& verb, const std::string& 
 }
 
 void addControlVerb(CLI::App& cmd, const std::string& verb, std::int8_t action,
-                    const std::string& help, const std::shared_ptr<CmdOptions>& o,
-                    int* exit_code) {
+                    const std::string& help, const std::shared_ptr<CmdOptions>& o, int* exit_code) {
   CLI::App* sub = cmd.add_subcommand(verb, help);
   addCommonCmdOptions(*sub, *o);
   if (action == sim_control_t::ACTION_STEP) {
@@ -250,7 +249,8 @@ void addRunCommands(CLI::App& app, int* exit_code) {
   auto sched = std::make_shared<RealtimeSchedOptions>();
   run->add_option("--realtime-priority", sched->fifo_priority,
                   "realtime runs: start every process at SCHED_FIFO with this priority (1-99; "
-                  "needs root or CAP_SYS_NICE; a refusal is a warning)");
+                  "the dynamics goes one above, the logger one below; needs root or "
+                  "CAP_SYS_NICE; a refusal is a warning)");
   run->add_option("--timer-slack-ns", sched->timer_slack_ns,
                   "realtime runs: timer slack of every process [ns] (Linux default 50000; "
                   "SCHED_FIFO has none)");
@@ -284,18 +284,17 @@ void addRunCommands(CLI::App& app, int* exit_code) {
   auto cmd_options = std::make_shared<CmdOptions>();
   addGuidanceVerb(*cmd, "slew", "slew to an attitude (--to Q | --axis X,Y,Z --angle-deg A)",
                   cmd_options, exit_code);
-  addGuidanceVerb(*cmd, "hold", "hold an attitude (--to Q; default: the current one)",
-                  cmd_options, exit_code);
+  addGuidanceVerb(*cmd, "hold", "hold an attitude (--to Q; default: the current one)", cmd_options,
+                  exit_code);
   addGuidanceVerb(*cmd, "track", "track a reference (--reference nadir | spin --axis --rate)",
                   cmd_options, exit_code);
   addGuidanceVerb(*cmd, "detumble", "null the body rate", cmd_options, exit_code);
   addGuidanceVerb(*cmd, "idle", "no control torque", cmd_options, exit_code);
-  addControlVerb(*cmd, "pause", sim_control_t::ACTION_PAUSE, "pause simulation time",
-                 cmd_options, exit_code);
+  addControlVerb(*cmd, "pause", sim_control_t::ACTION_PAUSE, "pause simulation time", cmd_options,
+                 exit_code);
   addControlVerb(*cmd, "resume", sim_control_t::ACTION_RESUME, "resume simulation time",
                  cmd_options, exit_code);
-  addControlVerb(*cmd, "stop", sim_control_t::ACTION_STOP, "end the run", cmd_options,
-                 exit_code);
+  addControlVerb(*cmd, "stop", sim_control_t::ACTION_STOP, "end the run", cmd_options, exit_code);
   addControlVerb(*cmd, "step", sim_control_t::ACTION_STEP,
                  "advance simulation time by --sim-s, then pause", cmd_options, exit_code);
 }

@@ -86,6 +86,14 @@ TEST(RealtimeSched, FifoIsInheritedByLaterThreadsAndChildrenOrRefusedWithAReason
     sched_param param{};
     ASSERT_EQ(sched_getparam(0, &param), 0);
     EXPECT_EQ(param.sched_priority, 2);
+    // Lowered (the logger, by -1) and never below SCHED_FIFO's minimum of 1.
+    EXPECT_EQ(raiseFifoPriority(-1), "");
+    ASSERT_EQ(sched_getparam(0, &param), 0);
+    EXPECT_EQ(param.sched_priority, 1);
+    EXPECT_EQ(raiseFifoPriority(-1), "");
+    ASSERT_EQ(sched_getparam(0, &param), 0);
+    EXPECT_EQ(param.sched_priority, 1);
+    EXPECT_EQ(sched_getscheduler(0), SCHED_FIFO);
     std::thread([] {
       sched_param other{};
       other.sched_priority = 0;

@@ -1,7 +1,8 @@
 // attsim run --realtime-priority / --timer-slack-ns (owner: rt): the launcher sets them on
 // itself before it starts anything, so every process of the run and every thread of each (LCM's
-// receive thread included) runs with them; attsim-dynamics raises itself one above. Runs in a private network and PID namespace
-// (attsim_add_netns_test), so /proc shows only this test's processes.
+// receive thread included) runs with them; attsim-dynamics raises itself one above. Runs in a
+// private network and PID namespace (attsim_add_netns_test), so /proc shows only this test's
+// processes.
 #include <dirent.h>
 #include <gtest/gtest.h>
 #include <sched.h>
@@ -156,8 +157,8 @@ TEST(RunRealtimePriority, EveryThreadOfEveryProcessRunsAtSchedFifo) {
   for (const std::string& name : wanted) {
     ASSERT_EQ(seen.count(name), 1u) << name << " not seen running";
     // Every thread seen: SCHED_FIFO (policy 1) at priority 3, nothing else; the dynamics (the
-    // run's pacer) one above the rest.
-    const int priority = name == "attsim-dynamics" ? 4 : 3;
+    // run's pacer) one above the rest, the logger (off the control chain) one below.
+    const int priority = name == "attsim-dynamics" ? 4 : (name == "attsim-logger" ? 2 : 3);
     EXPECT_EQ(seen[name], (std::set<std::pair<int, int>>{{1, priority}})) << name;
   }
   EXPECT_NE(readFile(dir / "dynamics.log").find("SCHED_FIFO priority 4"), std::string::npos)
