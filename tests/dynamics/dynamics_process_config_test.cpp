@@ -11,8 +11,8 @@
 #include <map>
 
 #include "core/message_checks.hpp"
-#include "core/random.hpp"
 #include "dynamics/dynamics_config.hpp"
+#include "tests/support/random_pick.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace attsim::dynamics {
@@ -136,11 +136,7 @@ TEST(DynamicsConfig, CheckpointRoundTripRestoresTheRunBitForBit) {
 // for a refused one: both parts must agree on every command. Fields drawn on both sides of every
 // bound (magnitude, finiteness, wheel counts and vector sizes, valid_from); 200,000, seeded.
 TEST(DynamicsProcessConfig, CommandFastCheckAgreesWithTheNamedChecks) {
-  Random random(20261221);
-  auto pick = [&random](std::initializer_list<double> values) {
-    const auto n = static_cast<std::uint64_t>(values.size());
-    return *(values.begin() + static_cast<std::ptrdiff_t>(random.nextU64() % n));
-  };
+  attsim_test::RandomPick pick(20261221);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
   int accepted = 0;

@@ -12,6 +12,7 @@
 
 #include "field_dump.hpp"
 #include "sample_messages.hpp"
+#include "tests/support/random_pick.hpp"
 
 namespace attsim::test {
 namespace {
@@ -312,11 +313,7 @@ TEST(MessageChecks, ContractCatchesRangesAndDisagreements) {
 // checks refuse would be taken (or one they accept refused). Each field is drawn from values on
 // both sides of every bound the checks apply (and NaN); 200,000 messages, seeded.
 TEST(MessageChecks, TruthFastCheckAgreesWithTheNamedChecks) {
-  Random random(20261221);
-  auto pick = [&random](std::initializer_list<double> values) {
-    const auto n = static_cast<std::uint64_t>(values.size());
-    return *(values.begin() + static_cast<std::ptrdiff_t>(random.nextU64() % n));
-  };
+  attsim_test::RandomPick pick(20261221);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
   int accepted = 0;
@@ -327,7 +324,8 @@ TEST(MessageChecks, TruthFastCheckAgreesWithTheNamedChecks) {
     m.header.sim_utime = static_cast<std::int64_t>(pick({0, 1, -1, 5e5, 1e6, 2e6, 3.6e9}));
     m.header.seq = static_cast<std::int64_t>(pick({0, 7, -1}));
     // A unit quaternion, then maybe its norm or scalar sign spoiled.
-    double q[4] = {random.normal(), random.normal(), random.normal(), random.normal()};
+    double q[4] = {pick.random().normal(), pick.random().normal(), pick.random().normal(),
+                   pick.random().normal()};
     const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
     const double scale =
         pick({1.0, 1.0, 1.0 + 0.9e-6, 1.0 - 0.9e-6, 1.0 + 1.1e-6, 1.0 - 1.1e-6, 0.0, nan, inf});
