@@ -824,6 +824,7 @@ int runSimulation(const RunOptions& options) {
   int total_restarts = 0;
   nlohmann::json& processes_json = summary["processes"];
   processes_json = nlohmann::json::object();
+  double processes_cpu_s = 0.0;
   for (const auto& p : supervisor.processes()) {
     total_restarts += p.restarts;
     nlohmann::json entry;
@@ -835,13 +836,19 @@ int runSimulation(const RunOptions& options) {
     entry["gave_up"] = p.gave_up;
     entry["log"] = p.spec.log_path;
     nlohmann::json exits = nlohmann::json::array();
+    double cpu_s = 0.0;
     for (const auto& exit : p.exits) {
       exits.push_back({{"pid", exit.pid},
                        {"instance", exit.instance},
                        {"result", exit.describe()},
-                       {"during_stop", exit.during_stop}});
+                       {"during_stop", exit.during_stop},
+                       {"cpu_user_s", exit.cpu_user_s},
+                       {"cpu_system_s", exit.cpu_system_s}});
+      cpu_s += exit.cpu_user_s + exit.cpu_system_s;
     }
     entry["exits"] = exits;
+    entry["cpu_s"] = cpu_s;  // every instance, user + kernel (wait4)
+    processes_cpu_s += cpu_s;
     if (const auto it = heartbeats.find(p.spec.name); it != heartbeats.end() && it->second.last) {
       const HeartbeatTally& t = it->second;
       const heartbeat_t& hb = *t.last;
@@ -866,6 +873,8 @@ int runSimulation(const RunOptions& options) {
     processes_json[p.spec.name] = entry;
   }
   summary["restarts"] = total_restarts;
+  // CPU of every process the run started (not the launcher's own: getrusage(RUSAGE_SELF)).
+  summary["processes_cpu_s"] = processes_cpu_s;
   const fs::path log_path = run_dir / "log.lcm";
   const bool have_log = fs::exists(log_path);
   if (have_log) {

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -45,7 +46,9 @@ std::string ExitRecord::describe() const {
   return "exit " + std::to_string(exit_code);
 }
 
-Supervisor::~Supervisor() { stopAll(2.0); }
+Supervisor::~Supervisor() {
+  stopAll(2.0);
+}
 
 void Supervisor::add(ProcessSpec spec) {
   ProcessState state;
@@ -149,12 +152,26 @@ bool Supervisor::spawn(ProcessState& process, std::string* error) {
   return true;
 }
 
-void Supervisor::reap(ProcessState& process, int status, std::vector<SupervisorEvent>* events) {
+bool Supervisor::tryReap(ProcessState& process, int options, std::vector<SupervisorEvent>* events) {
+  int status = 0;
+  struct rusage usage {};
+  if (::wait4(process.pid, &status, options, &usage) != process.pid) return false;
+  reap(process, status, usage, events);
+  return true;
+}
+
+void Supervisor::reap(ProcessState& process, int status, const struct rusage& usage,
+                      std::vector<SupervisorEvent>* events) {
   ExitRecord record;
   record.pid = process.pid;
   record.instance = process.instance;
   if (WIFEXITED(status)) record.exit_code = WEXITSTATUS(status);
   if (WIFSIGNALED(status)) record.signal = WTERMSIG(status);
+  auto seconds = [](const timeval& t) {
+    return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
+  };
+  record.cpu_user_s = seconds(usage.ru_utime);
+  record.cpu_system_s = seconds(usage.ru_stime);
   record.wall_s = monotonicNow();
   record.during_stop = stopping_;
   process.exits.push_back(record);
@@ -197,9 +214,7 @@ std::vector<SupervisorEvent> Supervisor::poll() {
   std::vector<SupervisorEvent> events;
   for (auto& process : processes_) {
     if (!process.running()) continue;
-    int status = 0;
-    const pid_t pid = ::waitpid(process.pid, &status, WNOHANG);
-    if (pid == process.pid) reap(process, status, &events);
+    tryReap(process, WNOHANG, &events);
   }
   return events;
 }
@@ -218,12 +233,7 @@ void Supervisor::stop(const std::vector<std::string>& names, double grace_s) {
     bool any = false;
     for (auto* process : targets) {
       if (!process->running()) continue;
-      int status = 0;
-      if (::waitpid(process->pid, &status, WNOHANG) == process->pid) {
-        reap(*process, status, &ignored);
-      } else {
-        any = true;
-      }
+      if (!tryReap(*process, WNOHANG, &ignored)) any = true;
     }
     return any;
   };
@@ -231,8 +241,7 @@ void Supervisor::stop(const std::vector<std::string>& names, double grace_s) {
   for (auto* process : targets) {
     if (!process->running()) continue;
     ::kill(-process->pid, SIGKILL);
-    int status = 0;
-    if (::waitpid(process->pid, &status, 0) == process->pid) reap(*process, status, &ignored);
+    tryReap(*process, 0, &ignored);
   }
 }
 

@@ -14,6 +14,7 @@
 // PDEATHSIG to the forking thread).
 #pragma once
 
+#include <sys/resource.h>
 #include <sys/types.h>
 
 #include <cstdint>
@@ -33,22 +34,24 @@ RestartPolicy parseRestartPolicy(const std::string& text);
 const char* restartPolicyName(RestartPolicy policy);
 
 struct ProcessSpec {
-  std::string name;                // scenario key under processes, e.g. "controller"
-  std::vector<std::string> argv;   // resolved program path first; "--instance N" is appended
+  std::string name;               // scenario key under processes, e.g. "controller"
+  std::vector<std::string> argv;  // resolved program path first; "--instance N" is appended
   RestartPolicy restart = RestartPolicy::OnFailure;
-  int max_restarts = 3;            // [-] restarts allowed over the run
-  std::string log_path;            // stdout and stderr are appended here
-  bool pass_instance = true;       // append "--instance N" (N = 1 + restarts so far)
+  int max_restarts = 3;       // [-] restarts allowed over the run
+  std::string log_path;       // stdout and stderr are appended here
+  bool pass_instance = true;  // append "--instance N" (N = 1 + restarts so far)
 };
 
 // One end of one child.
 struct ExitRecord {
   pid_t pid = -1;
   int instance = 0;
-  int exit_code = -1;      // when it exited normally, else -1
-  int signal = 0;          // when a signal ended it, else 0
-  double wall_s = 0.0;     // [s] monotonic time it was reaped
-  bool during_stop = false;  // reaped while the supervisor was stopping it
+  int exit_code = -1;         // when it exited normally, else -1
+  int signal = 0;             // when a signal ended it, else 0
+  double wall_s = 0.0;        // [s] monotonic time it was reaped
+  bool during_stop = false;   // reaped while the supervisor was stopping it
+  double cpu_user_s = 0.0;    // [s] CPU time the child used in user mode (wait4's rusage; its
+  double cpu_system_s = 0.0;  // [s]   reaped descendants included) and in the kernel
   bool failed() const { return exit_code != 0; }
   std::string describe() const;  // "exit 3", "killed by SIGKILL"
 };
@@ -101,7 +104,10 @@ class Supervisor {
  private:
   ProcessState* findMutable(const std::string& name);
   bool spawn(ProcessState& process, std::string* error);
-  void reap(ProcessState& process, int status, std::vector<SupervisorEvent>* events);
+  void reap(ProcessState& process, int status, const struct rusage& usage,
+            std::vector<SupervisorEvent>* events);
+  // waitpid with the child's resource usage; reaps and returns true when it has ended.
+  bool tryReap(ProcessState& process, int options, std::vector<SupervisorEvent>* events);
 
   std::vector<ProcessState> processes_;
   bool stopping_ = false;

@@ -13,6 +13,7 @@ add_dependencies(run_command_tests attsim attsim_test_standin attsim-dynamics at
   attsim-star-tracker attsim-controller attsim-logger)
 foreach(case
     StandInRunCompletesAndWritesTheRunDirectory
+    SummaryGivesTheCpuTimeOfEveryProcess
     ControllerKilledWithSigkillIsRestartedWithTheNextInstance
     ProcessFailingUnderPolicyNeverFailsTheRun
     SigtermToTheLauncherStopsEveryProcessAndWritesTheSummary

@@ -2,13 +2,13 @@
 // place of the real components: start-up handshake, run directory, summary, restart policy,
 // no orphans after SIGTERM or SIGKILL of the launcher, bad scenarios. Every test runs inside its
 // own private network namespace (CTest: scripts/netns-run).
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <gtest/gtest.h>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -45,11 +45,16 @@ class RunCommandTest : public attsim_test::AttsimRunTest {
                                       const std::string& controller_policy = "on-failure") {
     const std::string standin = ATTSIM_TEST_STANDIN;
     return "processes:\n"
-           "  dynamics: {command: [" + standin + ", --role, dynamics, --speed, '50'], restart: never}\n"
-           "  gyro: {command: [" + standin + "]}\n"
+           "  dynamics: {command: [" +
+           standin +
+           ", --role, dynamics, --speed, '50'], restart: never}\n"
+           "  gyro: {command: [" +
+           standin +
+           "]}\n"
            "  star_tracker: {enabled: false}\n"
-           "  controller: {command: [" + standin + controller_extra + "], restart: " +
-           controller_policy + ", max_restarts: 2}\n"
+           "  controller: {command: [" +
+           standin + controller_extra + "], restart: " + controller_policy +
+           ", max_restarts: 2}\n"
            "  logger: {enabled: false}\n";
   }
 
@@ -92,8 +97,8 @@ TEST_F(RunCommandTest, StandInRunCompletesAndWritesTheRunDirectory) {
   ASSERT_EQ(runAttsim({"run", scenario.string(), "--out", run_dir.string(), "--progress", "plain"}),
             0)
       << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
-  for (const char* file : {"scenario.yaml", "summary.json", "dynamics.log", "gyro.log",
-                           "controller.log"}) {
+  for (const char* file :
+       {"scenario.yaml", "summary.json", "dynamics.log", "gyro.log", "controller.log"}) {
     EXPECT_TRUE(fs::exists(run_dir / file)) << file;
   }
   EXPECT_FALSE(fs::exists(run_dir / "logger.log")) << "disabled processes are not started";
@@ -113,6 +118,31 @@ TEST_F(RunCommandTest, StandInRunCompletesAndWritesTheRunDirectory) {
   const std::string dynamics_log = readFile(run_dir / "dynamics.log");
   EXPECT_NE(dynamics_log.find("instance 1 pid"), std::string::npos) << dynamics_log;
   EXPECT_TRUE(processesMentioning(run_dir.string()).empty());
+}
+
+// summary.json gives each process's CPU time (wait4's rusage of every instance): a stand-in that
+// spends a known 0.6 s of CPU before it starts shows at least that and not much more, an idle one
+// far less, and the run's total is their sum.
+TEST_F(RunCommandTest, SummaryGivesTheCpuTimeOfEveryProcess) {
+  const fs::path scenario =
+      writeScenario("run: {duration: 5.0}\n" + standinProcesses(", --burn-cpu, '0.6'"));
+  const fs::path run_dir = work_ / "run";
+  ASSERT_EQ(runAttsim({"run", scenario.string(), "--out", run_dir.string(), "--progress", "none"}),
+            0)
+      << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
+  const nlohmann::json s = summary(run_dir);
+  const double controller_s = s["processes"]["controller"]["cpu_s"].get<double>();
+  EXPECT_GE(controller_s, 0.6);
+  EXPECT_LT(controller_s, 0.6 + 0.4);  // its heartbeats and LCM over a few seconds: tens of ms
+  const nlohmann::json& exit = s["processes"]["controller"]["exits"][0];
+  EXPECT_DOUBLE_EQ(exit["cpu_user_s"].get<double>() + exit["cpu_system_s"].get<double>(),
+                   controller_s);
+  EXPECT_LT(s["processes"]["gyro"]["cpu_s"].get<double>(), 0.4);
+  double total_s = 0.0;
+  for (const char* name : {"dynamics", "gyro", "controller"}) {
+    total_s += s["processes"][name]["cpu_s"].get<double>();
+  }
+  EXPECT_NEAR(s["processes_cpu_s"].get<double>(), total_s, 1e-9);
 }
 
 TEST_F(RunCommandTest, ControllerKilledWithSigkillIsRestartedWithTheNextInstance) {
@@ -135,8 +165,8 @@ TEST_F(RunCommandTest, ControllerKilledWithSigkillIsRestartedWithTheNextInstance
 }
 
 TEST_F(RunCommandTest, ProcessFailingUnderPolicyNeverFailsTheRun) {
-  const fs::path scenario =
-      writeScenario("run: {duration: 600.0}\n" + standinProcesses(", --fail-after, '0.3'", "never"));
+  const fs::path scenario = writeScenario("run: {duration: 600.0}\n" +
+                                          standinProcesses(", --fail-after, '0.3'", "never"));
   const fs::path run_dir = work_ / "run";
   EXPECT_EQ(runAttsim({"run", scenario.string(), "--out", run_dir.string(), "--progress", "none"}),
             1);
@@ -195,8 +225,9 @@ TEST_F(RunCommandTest, BadScenarioFailsNamingTheKeyBeforeStartingAnything) {
       {replaced("controller: {command: [" + std::string(ATTSIM_TEST_STANDIN),
                 "controller: {command: [no-such-attsim-program"),
        "processes.controller.command"},
-      {replaced("controller: {command: [" + std::string(ATTSIM_TEST_STANDIN) + "], restart: on-failure",
-                "controller: {command: [" + std::string(ATTSIM_TEST_STANDIN) + "], restart: sometimes"),
+      {replaced(
+           "controller: {command: [" + std::string(ATTSIM_TEST_STANDIN) + "], restart: on-failure",
+           "controller: {command: [" + std::string(ATTSIM_TEST_STANDIN) + "], restart: sometimes"),
        "processes.controller.restart"},
   };
   for (const auto& c : cases) {
@@ -223,8 +254,8 @@ TEST_F(RunCommandTest, BadScenarioFailsNamingTheKeyBeforeStartingAnything) {
 
 TEST_F(RunCommandTest, DefaultScenarioLockstepRunCompletesWithSaneSummary) {
   const fs::path run_dir = work_ / "run";
-  ASSERT_EQ(runAttsim({"run", "--duration", "30", "--out", run_dir.string(), "--progress", "plain"}),
-            0)
+  ASSERT_EQ(
+      runAttsim({"run", "--duration", "30", "--out", run_dir.string(), "--progress", "plain"}), 0)
       << readFile(work_ / "attsim.stdout") << readFile(work_ / "attsim.stderr");
   for (const char* file : {"scenario.yaml", "summary.json", "log.lcm", "dynamics.log", "gyro.log",
                            "star_tracker.log", "controller.log", "logger.log"}) {
@@ -237,8 +268,8 @@ TEST_F(RunCommandTest, DefaultScenarioLockstepRunCompletesWithSaneSummary) {
   const nlohmann::json& channels = s["log_summary"]["channels"];
   // Every instant of the schedule is in the log once, t = 0 and t = 30 s included (protocol.md).
   constexpr double kDurationS = 30.0;
-  const std::map<std::string, double> rates_hz{{"ATT_TRUTH", 100.0}, {"GYRO", 100.0},
-                                               {"STAR_TRACKER", 5.0}, {"ACTUATOR_CMD", 20.0},
+  const std::map<std::string, double> rates_hz{{"ATT_TRUTH", 100.0},   {"GYRO", 100.0},
+                                               {"STAR_TRACKER", 5.0},  {"ACTUATOR_CMD", 20.0},
                                                {"ATT_ESTIMATE", 20.0}, {"ATT_REFERENCE", 20.0}};
   for (const auto& [channel, rate_hz] : rates_hz) {
     ASSERT_TRUE(channels.contains(channel)) << channel;
@@ -263,9 +294,8 @@ TEST_F(RunCommandTest, SameLockstepRunTwiceGivesIdenticalTruthAndCommandPayloads
   std::vector<decltype(deterministicPayloads({}, {}))> runs;
   for (const char* name : {"first", "second"}) {
     const fs::path run_dir = work_ / name;
-    ASSERT_EQ(runAttsim({"run", "--duration", "20", "--out", run_dir.string(), "--progress",
-                         "none"}),
-              0)
+    ASSERT_EQ(
+        runAttsim({"run", "--duration", "20", "--out", run_dir.string(), "--progress", "none"}), 0)
         << readFile(work_ / "attsim.stderr");
     runs.push_back(deterministicPayloads(run_dir / "log.lcm", channels));
   }

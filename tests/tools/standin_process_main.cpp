@@ -4,19 +4,22 @@
 //  --role dynamics  publishes ATT_TRUTH at every truth instant of the scenario (t = 0 included)
 //                   at --speed times real time, and exits 0 after t = run.duration.
 // Fault injection, first instance only (so a restart recovers): --fail-after S exits 3 after S s
-// of wall time; --kill-self-after S raises SIGKILL. Prints "instance N pid P" to stdout.
+// of wall time; --kill-self-after S raises SIGKILL. --burn-cpu S first spends S s of its own CPU
+// time in a loop (what the launcher's CPU accounting is checked against). Prints "instance N
+// pid P" to stdout.
 // Test-only program: refuses to run outside a private network namespace.
 #include <signal.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <ctime>
 #include <iostream>
 
 #include "attsim/attitude_truth_t.hpp"
 #include "attsim/heartbeat_t.hpp"
-#include "core/clock.hpp"
 #include "core/cli.hpp"
+#include "core/clock.hpp"
 #include "core/lcm_node.hpp"
 #include "core/network_namespace.hpp"
 #include "core/scenario.hpp"
@@ -34,7 +37,19 @@ int main(int argc, char** argv) {
   app.add_option("--speed", speed, "sim seconds per wall second (role dynamics)");
   app.add_option("--fail-after", fail_after_s, "first instance: exit 3 after this wall time");
   app.add_option("--kill-self-after", kill_self_after_s, "first instance: SIGKILL itself");
+  double burn_cpu_s = 0.0;
+  app.add_option("--burn-cpu", burn_cpu_s, "spend this much CPU time [s] in a loop at start");
   CLI11_PARSE(app, argc, argv);
+  if (burn_cpu_s > 0.0) {
+    auto cpuNow = [] {
+      timespec t{};
+      ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+      return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+    };
+    const double until_s = cpuNow() + burn_cpu_s;
+    while (cpuNow() < until_s) {
+    }
+  }
   const std::int64_t instance = options.instance;  // --instance (core/cli.hpp)
   attsim::setupLogging("attsim-test-standin", options.log_level);
   std::cout << "instance " << instance << " pid " << ::getpid() << std::endl;
