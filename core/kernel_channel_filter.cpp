@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 #include <dirent.h>
+#include <lcm/lcm.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 
@@ -18,7 +19,6 @@ constexpr std::uint32_t kLcmShortMagic = 0x4c433032;  // "LC02", big-endian as B
 constexpr std::uint32_t kLcmShortHeaderBytes = 8;     // magic + sequence number
 constexpr std::uint32_t kAccept = 0xffffffffu;        // keep the whole datagram
 constexpr std::uint32_t kDrop = 0;
-constexpr std::size_t kMaxChannelLength = 63;  // LCM_MAX_CHANNEL_NAME_LENGTH (lcm.h)
 constexpr std::uint16_t kLcmDefaultPort = 7667;
 
 sock_filter statement(std::uint16_t code, std::uint32_t k) {
@@ -70,7 +70,7 @@ void appendNameBlock(const std::string& name, std::uint32_t channel_offset,
 }  // namespace
 
 bool isLiteralChannel(const std::string& pattern) {
-  return !pattern.empty() && pattern.size() <= kMaxChannelLength &&
+  return !pattern.empty() && pattern.size() <= LCM_MAX_CHANNEL_NAME_LENGTH &&
          std::all_of(pattern.begin(), pattern.end(), channelChar);
 }
 

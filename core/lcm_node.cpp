@@ -201,20 +201,17 @@ void LcmNode::addSubscription(std::unique_ptr<detail::SubscriptionBase> subscrip
 }
 
 void LcmNode::widenKernelFilter(const std::string& pattern) {
-  if (filter_fd_ < 0) return;
+  if (!filter_possible_) return;
   if (!isLiteralChannel(pattern)) {
     giveUpKernelFilter("'" + pattern + "' is a pattern, not a channel name", false);
     return;
   }
-  keepChannelInKernel(pattern);
+  if (filter_fd_ >= 0) keepChannelInKernel(pattern);
 }
 
 void LcmNode::establishKernelFilter(const std::string& pattern) {
+  // A pattern gave the filter up in widenKernelFilter, before LCM subscribed.
   if (!filter_possible_ || filter_fd_ >= 0) return;
-  if (!isLiteralChannel(pattern)) {
-    giveUpKernelFilter("'" + pattern + "' is a pattern, not a channel name", false);
-    return;
-  }
   const std::vector<int> now = udpSocketsBoundTo(filter_port_);
   std::vector<int> fresh;
   std::set_difference(now.begin(), now.end(), sockets_before_.begin(), sockets_before_.end(),

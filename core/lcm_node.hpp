@@ -381,10 +381,11 @@ class LcmNode {
   }
 
   void addSubscription(std::unique_ptr<detail::SubscriptionBase> subscription);
-  // Kernel channel filter. Before LCM subscribes to pattern: an attached filter is widened to it
-  // (or removed, for a regex), so nothing on the new channel is dropped once LCM takes it. After
-  // LCM's first subscription (which made its receive socket): the socket is found and the filter
-  // attached. giveUpKernelFilter removes it for good (logged at info when unexpected).
+  // Kernel channel filter. Before LCM subscribes to pattern: a regex gives the filter up (removes
+  // it if attached), an attached filter is widened to a name, so nothing on the new channel is
+  // dropped once LCM takes it. After LCM's first subscription (which made its receive socket):
+  // the socket is found and the filter attached. giveUpKernelFilter removes it for good (logged
+  // at info when unexpected).
   void widenKernelFilter(const std::string& pattern);
   void establishKernelFilter(const std::string& pattern);
   void keepChannelInKernel(const std::string& channel);
