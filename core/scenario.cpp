@@ -490,6 +490,7 @@ struct EnumRule {
 const std::vector<EnumRule>& enumRules() {
   static const std::vector<EnumRule> rules = {
       {"run.clock", {"lockstep", "realtime"}},
+      {"run.cpu_affinity", {"auto", "none"}},
       {"controller.estimator", {"mekf", "truth"}},
       {"processes.*.restart", {"on-failure", "always", "never"}},
   };

@@ -26,6 +26,9 @@ run:
   truth_rate_hz: 100       # [Hz] ATT_TRUTH output rate; no sensor or controller rate may exceed it
   lockstep_timeout: 30.0   # [s] wall time a lockstep run waits for a silent participant before failing
   checkpoint_interval: 10.0  # [s] simulation time between state checkpoints for restarts; 0 = off
+  cpu_affinity: auto       # auto | none. auto (2+ CPUs): each spacecraft's dynamics, gyro and
+                           #   controller share one CPU, every other process runs off it (README
+                           #   "Speed"); none: the OS places every process
 
 spacecraft:
   inertia: [[12, 0.3, -0.2], [0.3, 14, 0.1], [-0.2, 0.1, 9]]  # [kg m^2] body frame, about the CoM; symmetric positive definite

@@ -16,6 +16,11 @@ target_link_libraries(attsim_log_commands PUBLIC attsim_log CLI11::CLI11 PkgConf
 target_link_libraries(attsim PRIVATE attsim_log_commands)
 # run / cmd: launcher, supervisor, isolation, summary (owner: launcher)
 target_sources(attsim PRIVATE run_launcher.cpp run_summary.cpp run_isolation.cpp supervisor.cpp)
+# run.cpu_affinity: where each process may run (owner: perf); a library for its unit tests.
+add_library(attsim_cpu_layout STATIC cpu_layout.cpp)
+target_include_directories(attsim_cpu_layout PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(attsim_cpu_layout PRIVATE attsim_warnings)
+target_link_libraries(attsim PRIVATE attsim_cpu_layout)
 target_link_libraries(attsim PRIVATE attsim_node attsim_scenario attsim_math
   nlohmann_json::nlohmann_json PkgConfig::LCM)
 add_subdirectory(in_process)  # attsim_in_process: the in-process runner library

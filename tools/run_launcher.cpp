@@ -26,6 +26,7 @@
 #include "core/lcm_node.hpp"
 #include "core/network_namespace.hpp"
 #include "core/scenario.hpp"
+#include "tools/cpu_layout.hpp"
 #include "tools/report_builder.hpp"
 #include "tools/run_isolation.hpp"
 #include "tools/run_summary.hpp"
@@ -457,6 +458,27 @@ int runSimulation(const RunOptions& options) {
   std::vector<std::string> first_wave;                // everything but the dynamics
   std::vector<std::string> dynamics_keys;
   std::vector<std::string> craft_others;  // neither dynamics nor logger: stopped in between
+  // run.cpu_affinity (tools/cpu_layout.hpp): each spacecraft's control chain on one CPU, the
+  // rest off it.
+  const std::string cpu_affinity = scenario.getString("run.cpu_affinity");
+  CpuLayout cpu_layout;
+  if (parseCpuAffinity(cpu_affinity) == CpuAffinity::Auto) {
+    std::vector<std::vector<std::string>> chains;
+    std::vector<std::string> others;
+    if (logger_process) others.push_back(kLoggerName);
+    for (const Craft& craft : crafts) {
+      chains.emplace_back();
+      for (const auto& process : craft.processes) {
+        const std::string key = craft.key(process.name);
+        if (isChainProcess(process.name)) {
+          chains.back().push_back(key);
+        } else {
+          others.push_back(key);
+        }
+      }
+    }
+    cpu_layout = planCpuLayout(allowedCpus(), chains, others);
+  }
   auto addProcess = [&](const std::string& key, const ResolvedProcess& process,
                         const fs::path& scenario_file, const fs::path& dir,
                         const std::string& channel_prefix) {
@@ -476,6 +498,9 @@ int runSimulation(const RunOptions& options) {
     spec.restart = process.restart;
     spec.max_restarts = process.max_restarts;
     spec.log_path = (dir / (process.name + ".log")).string();
+    if (const auto it = cpu_layout.cpus.find(key); it != cpu_layout.cpus.end()) {
+      spec.cpus = it->second;
+    }
     supervisor.add(std::move(spec));
   };
   if (logger_process) {
@@ -661,6 +686,7 @@ int runSimulation(const RunOptions& options) {
   say(progress, "run directory " + run_dir.string() + " (" + clock + ", " +
                     formatDouble(duration_s) + " s, LCM " + url +
                     (options.isolated ? ", isolated" : "") + crafts_text + ")");
+  if (!cpu_layout.description.empty()) say(progress, "CPUs: " + cpu_layout.description);
 
   // --spy: `attsim spy` (tools/view_commands.cpp) as a child on the run's URL and, being our
   // child, in its network namespace; its own supervisor, so its end never ends the run.
@@ -821,6 +847,10 @@ int runSimulation(const RunOptions& options) {
   summary["wall_time_s"] = sim_end_wall_s - sim_start_wall_s;
   summary["real_time_factor"] = rtf;
   summary["events"] = events;
+  nlohmann::json& affinity_json = summary["cpu_affinity"];
+  affinity_json["mode"] = cpu_affinity;
+  affinity_json["cpus"] = nlohmann::json::object();  // process key -> CPU list; {} = none pinned
+  for (const auto& [key, cpus] : cpu_layout.cpus) affinity_json["cpus"][key] = cpuListText(cpus);
   int total_restarts = 0;
   nlohmann::json& processes_json = summary["processes"];
   processes_json = nlohmann::json::object();

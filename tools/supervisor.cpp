@@ -1,6 +1,7 @@
 #include "tools/supervisor.hpp"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
@@ -113,6 +114,12 @@ bool Supervisor::spawn(ProcessState& process, std::string* error) {
     return false;
   }
   const int null_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  cpu_set_t cpus;
+  CPU_ZERO(&cpus);
+  for (int cpu : process.spec.cpus) {
+    if (cpu >= 0 && cpu < CPU_SETSIZE) CPU_SET(cpu, &cpus);
+  }
+  const bool set_cpus = !process.spec.cpus.empty();
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
@@ -138,6 +145,12 @@ bool Supervisor::spawn(ProcessState& process, std::string* error) {
     // LCM's sockets and anything else the launcher holds stay out of the child.
     if (::syscall(SYS_close_range, 3U, ~0U, 0U) != 0) {
       for (int fd = 3; fd < 4096; ++fd) ::close(fd);
+    }
+    if (set_cpus && ::sched_setaffinity(0, sizeof cpus, &cpus) != 0) {
+      // Runs where the launcher may (the run goes on); said in the process's log.
+      static const char kAffinity[] = "attsim run: sched_setaffinity refused; CPUs unchanged\n";
+      [[maybe_unused]] const ssize_t ignored =
+          ::write(STDERR_FILENO, kAffinity, sizeof kAffinity - 1);
     }
     ::execv(argv[0], argv.data());
     static const char kMessage[] = "attsim run: exec failed\n";

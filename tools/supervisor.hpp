@@ -40,6 +40,7 @@ struct ProcessSpec {
   int max_restarts = 3;       // [-] restarts allowed over the run
   std::string log_path;       // stdout and stderr are appended here
   bool pass_instance = true;  // append "--instance N" (N = 1 + restarts so far)
+  std::vector<int> cpus;      // CPUs the child may run on (set before exec); empty: the launcher's
 };
 
 // One end of one child.

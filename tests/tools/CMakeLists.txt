@@ -25,6 +25,10 @@ foreach(case
     COMMAND run_command_tests --gtest_filter=RunCommandTest.${case}
     TIMEOUT 120 LABELS tools)
 endforeach()
+# run.cpu_affinity's plan (owner: perf): no processes, no LCM traffic.
+add_executable(cpu_layout_tests cpu_layout_test.cpp)
+target_link_libraries(cpu_layout_tests PRIVATE attsim_cpu_layout GTest::gtest_main attsim_warnings)
+gtest_discover_tests(cpu_layout_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS tools)
 # attsim montecarlo (owner: montecarlo): in-process campaigns, no LCM traffic.
 add_executable(montecarlo_tests montecarlo_test.cpp)
 target_link_libraries(montecarlo_tests PRIVATE attsim_montecarlo GTest::gtest_main attsim_warnings)
@@ -80,18 +84,21 @@ endforeach()
 attsim_add_netns_test(NAME RunCommand.LiveSlewCommandReachesAnIsolatedRunByItsRunDirectory
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/live_commands_test.sh $<TARGET_FILE:attsim>
   TIMEOUT 120 LABELS tools)
-# attsim run --realtime-priority / --timer-slack-ns (owner: rt).
+# attsim run --realtime-priority / --timer-slack-ns (owner: rt), run.cpu_affinity (owner: perf).
 add_executable(run_realtime_priority_tests run_realtime_priority_test.cpp)
-target_link_libraries(run_realtime_priority_tests PRIVATE GTest::gtest_main attsim_warnings)
+target_link_libraries(run_realtime_priority_tests PRIVATE GTest::gtest_main
+  nlohmann_json::nlohmann_json attsim_warnings)
 target_include_directories(run_realtime_priority_tests PRIVATE ${PROJECT_SOURCE_DIR})  # tests/support
 target_compile_definitions(run_realtime_priority_tests PRIVATE
   ATTSIM_BINARY="$<TARGET_FILE:attsim>")
 add_dependencies(run_realtime_priority_tests attsim attsim-dynamics attsim-gyro
   attsim-star-tracker attsim-controller attsim-logger)
 foreach(case
-    RefusedForLockstepAndOutOfRangeBeforeAnythingStarts
-    EveryThreadOfEveryProcessRunsAtSchedFifo)
-  attsim_add_netns_test(NAME RunRealtimePriority.${case}
-    COMMAND run_realtime_priority_tests --gtest_filter=RunRealtimePriority.${case}
+    RunRealtimePriority.RefusedForLockstepAndOutOfRangeBeforeAnythingStarts
+    RunRealtimePriority.EveryThreadOfEveryProcessRunsAtSchedFifo
+    RunCpuAffinity.AutoKeepsEachThreadOfTheChainOnOneCpuAndTheRestOffIt
+    RunCpuAffinity.NoneLeavesEveryThreadOnEveryCpuOfTheLauncher)
+  attsim_add_netns_test(NAME ${case}
+    COMMAND run_realtime_priority_tests --gtest_filter=${case}
     TIMEOUT 60 LABELS tools)
 endforeach()

@@ -1,6 +1,7 @@
 // attsim run --realtime-priority / --timer-slack-ns (owner: rt): the launcher sets them on
 // itself before it starts anything, so every process of the run and every thread of each (LCM's
-// receive thread included) runs with them; attsim-dynamics raises itself one above. Runs in a
+// receive thread included) runs with them; attsim-dynamics raises itself one above. And
+// run.cpu_affinity (owner: perf): the CPUs every thread of every process may use. Runs in a
 // private network and PID namespace (attsim_add_netns_test), so /proc shows only this test's
 // processes.
 #include <dirent.h>
@@ -15,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
@@ -54,7 +56,19 @@ struct ThreadSched {
   std::string comm;
   int policy = -1;
   int rt_priority = -1;
+  std::string cpus;  // /proc/PID/task/TID/status Cpus_allowed_list, e.g. "0-1"
 };
+
+std::string cpusAllowed(const fs::path& status_path) {
+  std::istringstream lines(readFile(status_path));
+  const std::string key = "Cpus_allowed_list:";
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind(key, 0) != 0) continue;
+    const auto start = line.find_first_not_of(" \t", key.size());
+    return start == std::string::npos ? std::string() : line.substr(start);
+  }
+  return {};
+}
 
 bool readThreadSched(const fs::path& stat_path, ThreadSched* out) {
   const std::string text = readFile(stat_path);
@@ -83,6 +97,7 @@ std::map<std::string, ThreadSched> attsimThreads() {
     for (const auto& task : fs::directory_iterator(proc.path() / "task", error)) {
       ThreadSched sched;
       if (!readThreadSched(task.path() / "stat", &sched)) continue;
+      sched.cpus = cpusAllowed(task.path() / "status");
       // The launcher's own name is "attsim"; LCM's thread keeps its process's comm.
       if (sched.comm.rfind("attsim", 0) == 0) found[task.path().string()] = sched;
     }
@@ -99,6 +114,30 @@ bool fifoPermitted() {
   }).join();
   return ok;
 }
+
+// Runs `command` (an attsim run of a few seconds) and samples every thread of every attsim process
+// until it ends (the processes are up within ~1 s), keeping each thread's newest state: a thread
+// seen in the instant between its exec and its process applying its scheduling (the dynamics
+// raises itself by one right after reading the scenario; seen at 3 once on a loaded machine) is
+// judged by what it settled at.
+std::map<std::string, ThreadSched> runSampling(const std::string& command, std::string* output,
+                                               int* status) {
+  std::atomic<bool> done{false};
+  std::thread run([&] {
+    *status = runShell(command, output);
+    done = true;
+  });
+  std::map<std::string, ThreadSched> threads;
+  while (!done) {
+    for (const auto& [path, sched] : attsimThreads()) threads[path] = sched;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  run.join();
+  return threads;
+}
+
+const std::set<std::string> kProcessComms{"attsim-dynamics", "attsim-gyro", "attsim-star-tra",
+                                          "attsim-controll", "attsim-logger"};
 
 TEST(RunRealtimePriority, RefusedForLockstepAndOutOfRangeBeforeAnythingStarts) {
   const fs::path dir = freshDir("refused");
@@ -130,31 +169,15 @@ TEST(RunRealtimePriority, EveryThreadOfEveryProcessRunsAtSchedFifo) {
                               dir.string();
   std::string output;
   int status = -1;
-  std::atomic<bool> done{false};
-  std::thread run([&] {
-    status = runShell(command, &output);
-    done = true;
-  });
-  // Sample every thread until the run ends (the processes are up within ~1 s; it lasts 4 s),
-  // keeping each thread's newest state: a thread seen in the instant between its exec and its
-  // process applying its scheduling (the dynamics raises itself by one right after reading the
-  // scenario; seen at 3 once on a loaded machine) is judged by what it settled at.
-  std::map<std::string, ThreadSched> threads;
-  while (!done) {
-    for (const auto& [path, sched] : attsimThreads()) threads[path] = sched;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  run.join();
+  const std::map<std::string, ThreadSched> threads = runSampling(command, &output, &status);
   std::map<std::string, std::set<std::pair<int, int>>> seen;  // comm -> (policy, priority)
   for (const auto& [path, sched] : threads)
     seen[sched.comm].insert({sched.policy, sched.rt_priority});
-  const std::set<std::string> wanted{"attsim-dynamics", "attsim-gyro", "attsim-star-tra",
-                                     "attsim-controll", "attsim-logger"};
   EXPECT_EQ(status, 0) << output;
   EXPECT_NE(output.find("processes start with SCHED_FIFO priority 3, timer slack"),
             std::string::npos)
       << output;
-  for (const std::string& name : wanted) {
+  for (const std::string& name : kProcessComms) {
     ASSERT_EQ(seen.count(name), 1u) << name << " not seen running";
     // Every thread seen: SCHED_FIFO (policy 1) at priority 3, nothing else; the dynamics (the
     // run's pacer) one above the rest, the logger (off the control chain) one below.
@@ -163,6 +186,103 @@ TEST(RunRealtimePriority, EveryThreadOfEveryProcessRunsAtSchedFifo) {
   }
   EXPECT_NE(readFile(dir / "dynamics.log").find("SCHED_FIFO priority 4"), std::string::npos)
       << readFile(dir / "dynamics.log");
+  fs::remove_all(dir.parent_path());
+}
+
+// This test's own CPUs, as the launcher it starts sees them: "0-1" style, and how many.
+std::string ownCpus(int* count) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  std::vector<int> cpus;
+  if (sched_getaffinity(0, sizeof set, &set) == 0) {
+    for (int cpu = 0; cpu < CPU_SETSIZE; ++cpu)
+      if (CPU_ISSET(cpu, &set)) cpus.push_back(cpu);
+  }
+  *count = static_cast<int>(cpus.size());
+  std::string text;
+  for (int cpu : cpus) text += (text.empty() ? "" : ",") + std::to_string(cpu);
+  return text;
+}
+
+// comm -> every Cpus_allowed_list its threads were seen with.
+std::map<std::string, std::set<std::string>> cpusByProcess(
+    const std::map<std::string, ThreadSched>& threads) {
+  std::map<std::string, std::set<std::string>> seen;
+  for (const auto& [path, sched] : threads) seen[sched.comm].insert(sched.cpus);
+  return seen;
+}
+
+// The launcher on two CPUs only (taskset), whatever the machine has: the layout is then fixed.
+std::string onTwoCpus(int first, int second) {
+  return "taskset -c " + std::to_string(first) + "," + std::to_string(second) + " ";
+}
+
+TEST(RunCpuAffinity, AutoKeepsEachThreadOfTheChainOnOneCpuAndTheRestOffIt) {
+  int count = 0;
+  const std::string own = ownCpus(&count);
+  if (count < 2) GTEST_SKIP() << "one CPU (" << own << "): nothing to place";
+  int first = -1, second = -1;
+  std::sscanf(own.c_str(), "%d,%d", &first, &second);
+  const fs::path dir = freshDir("affinity_auto");
+  std::string output;
+  int status = -1;
+  const auto threads = runSampling(onTwoCpus(first, second) + ATTSIM_BINARY +
+                                       " run --clock realtime --duration 3 --progress plain "
+                                       "--no-report --out " +
+                                       dir.string(),
+                                   &output, &status);
+  EXPECT_EQ(status, 0) << output;
+  const std::string chain_cpu = std::to_string(second), rest_cpu = std::to_string(first);
+  EXPECT_NE(output.find("CPUs: dynamics, gyro, controller on CPU " + chain_cpu +
+                        "; the others on CPU " + rest_cpu),
+            std::string::npos)
+      << output;
+  auto seen = cpusByProcess(threads);
+  for (const std::string& comm : kProcessComms) {
+    ASSERT_EQ(seen.count(comm), 1u) << comm << " not seen running";
+    const bool chain =
+        comm == "attsim-dynamics" || comm == "attsim-gyro" || comm == "attsim-controll";
+    // Every thread (main and LCM's receive thread) of each process: only its CPU.
+    EXPECT_EQ(seen[comm], (std::set<std::string>{chain ? chain_cpu : rest_cpu})) << comm;
+  }
+  const nlohmann::json affinity =
+      nlohmann::json::parse(readFile(dir / "summary.json"))["cpu_affinity"];
+  EXPECT_EQ(affinity, (nlohmann::json{{"mode", "auto"},
+                                      {"cpus",
+                                       {{"dynamics", chain_cpu},
+                                        {"gyro", chain_cpu},
+                                        {"controller", chain_cpu},
+                                        {"star_tracker", rest_cpu},
+                                        {"logger", rest_cpu}}}}));
+  fs::remove_all(dir.parent_path());
+}
+
+TEST(RunCpuAffinity, NoneLeavesEveryThreadOnEveryCpuOfTheLauncher) {
+  int count = 0;
+  const std::string own = ownCpus(&count);
+  if (count < 2) GTEST_SKIP() << "one CPU (" << own << "): nothing to place";
+  int first = -1, second = -1;
+  std::sscanf(own.c_str(), "%d,%d", &first, &second);
+  const fs::path dir = freshDir("affinity_none");
+  std::string output;
+  int status = -1;
+  const auto threads = runSampling(onTwoCpus(first, second) + ATTSIM_BINARY +
+                                       " run --clock realtime --duration 3 --progress plain "
+                                       "--no-report --set run.cpu_affinity=none --out " +
+                                       dir.string(),
+                                   &output, &status);
+  EXPECT_EQ(status, 0) << output;
+  EXPECT_EQ(output.find("CPUs:"), std::string::npos) << output;
+  const std::string both = second == first + 1
+                               ? std::to_string(first) + "-" + std::to_string(second)
+                               : std::to_string(first) + "," + std::to_string(second);
+  auto seen = cpusByProcess(threads);
+  for (const std::string& comm : kProcessComms) {
+    ASSERT_EQ(seen.count(comm), 1u) << comm << " not seen running";
+    EXPECT_EQ(seen[comm], (std::set<std::string>{both})) << comm;
+  }
+  EXPECT_EQ(nlohmann::json::parse(readFile(dir / "summary.json"))["cpu_affinity"],
+            (nlohmann::json{{"mode", "none"}, {"cpus", nlohmann::json::object()}}));
   fs::remove_all(dir.parent_path());
 }
 
