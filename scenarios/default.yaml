@@ -27,8 +27,8 @@ run:
   lockstep_timeout: 30.0   # [s] wall time a lockstep run waits for a silent participant before failing
   checkpoint_interval: 10.0  # [s] simulation time between state checkpoints for restarts; 0 = off
   cpu_affinity: auto       # auto | none. auto (2+ CPUs): each spacecraft's dynamics, gyro and
-                           #   controller share one CPU, every other process runs off it (README
-                           #   "Speed"); none: the OS places every process
+                           #   controller share one CPU that no other attsim run has claimed, every
+                           #   other process runs off it (README "Speed"); none: the OS places them
 
 spacecraft:
   inertia: [[12, 0.3, -0.2], [0.3, 14, 0.1], [-0.2, 0.1, 9]]  # [kg m^2] body frame, about the CoM; symmetric positive definite
@@ -152,8 +152,8 @@ processes:
 #   prefix: channel prefix after run.prefix (default: NAME in upper case + "_", e.g. SC1_);
 #   overrides: a map of any scenario keys (the schema of this whole file), laid over this scenario
 #              for this spacecraft only (maps merge key by key, a list replaces whole). Give SI keys
-#              there, not data-sheet alternates; run.duration, run.clock, run.lcm_url and run.prefix
-#              are the run's and may not be overridden.
+#              there, not data-sheet alternates; run.duration, run.clock, run.lcm_url, run.prefix
+#              and run.cpu_affinity are the run's and may not be overridden.
 # Seeds: spacecraft i (0-based) runs with run.seed + i unless its overrides set run.seed.
 # Example (scenarios/two_spacecraft.yaml):
 #   fleet:

@@ -1,10 +1,15 @@
 #include "tools/cpu_layout.hpp"
 
+#include <fcntl.h>
 #include <sched.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <set>
 #include <stdexcept>
+#include <utility>
 
 namespace attsim::tools {
 
@@ -20,6 +25,11 @@ bool isChainProcess(const std::string& process_name) {
   return name == "dynamics" || name == "gyro" || name == "controller";
 }
 
+std::size_t chainCpusWanted(std::size_t cpus, std::size_t spacecraft) {
+  if (cpus < 2) return 0;
+  return spacecraft < cpus ? spacecraft : cpus;
+}
+
 std::string cpuListText(const std::vector<int>& cpus) {
   std::string text;
   for (std::size_t i = 0; i < cpus.size();) {
@@ -33,26 +43,18 @@ std::string cpuListText(const std::vector<int>& cpus) {
   return text;
 }
 
-CpuLayout planCpuLayout(const std::vector<int>& allowed,
+CpuLayout planCpuLayout(const std::vector<int>& allowed, const std::vector<int>& chain_cpus,
                         const std::vector<std::vector<std::string>>& chains,
                         const std::vector<std::string>& others) {
   CpuLayout layout;
-  const std::size_t n = allowed.size();
   const bool any_chain = std::any_of(chains.begin(), chains.end(),
                                      [](const std::vector<std::string>& c) { return !c.empty(); });
-  if (n < 2 || !any_chain) return layout;
-  const auto spacecraft_count = static_cast<std::size_t>(std::count_if(
-      chains.begin(), chains.end(), [](const std::vector<std::string>& c) { return !c.empty(); }));
-  // As many chains as CPUs or more: the chains take every CPU in turn, the others run anywhere.
-  const std::size_t chain_slots = spacecraft_count >= n ? n : n - 1;
-  std::set<int> chain_cpus;
+  if (chain_cpus.empty() || !any_chain) return layout;
   std::map<int, std::vector<std::string>> on_cpu;  // for the description
   std::size_t spacecraft = 0;
   for (const std::vector<std::string>& chain : chains) {
     if (chain.empty()) continue;
-    const int cpu = allowed[n - 1 - spacecraft % chain_slots];
-    ++spacecraft;
-    chain_cpus.insert(cpu);
+    const int cpu = chain_cpus[spacecraft++ % chain_cpus.size()];
     for (const std::string& key : chain) {
       layout.cpus[key] = {cpu};
       on_cpu[cpu].push_back(key);
@@ -60,7 +62,7 @@ CpuLayout planCpuLayout(const std::vector<int>& allowed,
   }
   std::vector<int> rest;
   for (int cpu : allowed) {
-    if (chain_cpus.count(cpu) == 0) rest.push_back(cpu);
+    if (on_cpu.count(cpu) == 0) rest.push_back(cpu);
   }
   if (rest.empty()) rest = allowed;
   for (const std::string& key : others) layout.cpus[key] = rest;
@@ -74,6 +76,36 @@ CpuLayout planCpuLayout(const std::vector<int>& allowed,
         std::string("; the others on CPU") + (rest.size() > 1 ? "s " : " ") + cpuListText(rest);
   }
   return layout;
+}
+
+CpuClaims::CpuClaims(std::string dir) : dir_(std::move(dir)) {}
+
+CpuClaims::~CpuClaims() {
+  for (int fd : fds_) ::close(fd);  // releases the lock
+}
+
+bool CpuClaims::claim(int cpu) {
+  if (std::find(held_.begin(), held_.end(), cpu) != held_.end()) return true;
+  const std::string path = dir_ + "/attsim-cpu-" + std::to_string(cpu) + ".lock";
+  // Without O_CREAT first: in a sticky world-writable directory (/tmp) the kernel refuses O_CREAT
+  // on another user's file (fs.protected_regular), even when it exists.
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0 && errno == ENOENT) fd = ::open(path.c_str(), O_RDONLY | O_CREAT | O_CLOEXEC, 0644);
+  if (fd >= 0) {
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd);
+      return false;  // another run's chain CPU
+    }
+    fds_.push_back(fd);
+  }
+  held_.push_back(cpu);
+  return true;
+}
+
+void CpuClaims::claimFromEnd(const std::vector<int>& allowed, std::size_t wanted) {
+  for (auto it = allowed.rbegin(); it != allowed.rend() && held_.size() < wanted; ++it) {
+    claim(*it);
+  }
 }
 
 std::vector<int> allowedCpus() {

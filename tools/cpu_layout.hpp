@@ -5,12 +5,15 @@
 // another CPU, each hop costs an inter-processor interrupt and a migration, dear on a virtual
 // machine. `auto` keeps each spacecraft's control chain (its dynamics, gyro and controller) on one
 // CPU and every other process off it, so the chain's hand-offs stay on one CPU and the logger never
-// competes with the chain for it. Measured side by side on the 2-core VM of README "Speed":
-// lockstep 106–115× → 130–138× with less CPU per frame, realtime sensor-to-command latency p50
-// halved, and SCHED_FIFO period jitter p99 down several-fold; see the README for the figures.
-// `none` leaves placement to the OS.
+// competes with the chain for it. Concurrent runs on one machine claim their chain CPUs (CpuClaims)
+// so that they take different ones. Measured side by side on the 2-core VM of README "Speed":
+// lockstep 600 s, 3 alternated pairs, 101.7 / 131.3 / 112.1× unpinned → 136.5 / 131.7 / 137.6×,
+// with less CPU per run; realtime GYRO → command latency p50 lower, period jitter maxima lower,
+// p99 jitter better for some channels and worse for others (README "Speed"). `none` leaves
+// placement to the OS.
 #pragma once
 
+#include <cstddef>
 #include <map>
 #include <string>
 #include <vector>
@@ -26,23 +29,47 @@ CpuAffinity parseCpuAffinity(const std::string& text);
 // spacecraft's control chain: dynamics, gyro, controller.
 bool isChainProcess(const std::string& process_name);
 
+// How many CPUs the chains of `spacecraft` spacecraft take on `cpus` CPUs: none on fewer than 2,
+// one each while one CPU is left for the other processes (spacecraft < cpus), else every CPU.
+std::size_t chainCpusWanted(std::size_t cpus, std::size_t spacecraft);
+
 struct CpuLayout {
   std::map<std::string, std::vector<int>> cpus;  // process key -> CPUs it may run on
   std::string description;  // for the run's progress line, e.g. "dynamics, gyro, controller on
                             // CPU 1; the others on CPU 0"; empty when nothing is pinned
 };
 
-// allowed: the CPUs the launcher may use, ascending. chains: per spacecraft, the keys of its
-// enabled chain processes; others: every other process key. With fewer than 2 CPUs, or no chain,
-// nothing is pinned (an empty layout). With k spacecraft on n CPUs, spacecraft i's chain runs on
-// allowed[n − 1 − (i mod m)], m = n − 1 if k < n (the last CPUs first: CPU 0 usually takes more
-// interrupts), and the others on every allowed CPU that holds no chain; if k ≥ n (m = n) the
-// chains take every CPU in turn and the others may run on all of them (two spacecraft on 2
-// CPUs: 66.8× against 64.3× unpinned, medians of 6 alternated pairs; both chains on one CPU
-// made that CPU the bottleneck, −3 %).
-CpuLayout planCpuLayout(const std::vector<int>& allowed,
+// allowed: the CPUs the launcher may use, ascending. chain_cpus: the CPUs the chains may take, in
+// order (from CpuClaims); spacecraft i's chain (chains[i], the keys of its enabled chain
+// processes; spacecraft without one skipped) runs on chain_cpus[i mod size]; the others on every
+// allowed CPU that holds no chain, or on all of them if every one does. No chain CPU, no chain:
+// nothing pinned (an empty layout).
+CpuLayout planCpuLayout(const std::vector<int>& allowed, const std::vector<int>& chain_cpus,
                         const std::vector<std::vector<std::string>>& chains,
                         const std::vector<std::string>& others);
+
+// A run's claims on chain CPUs, so that concurrent `attsim run`s on one machine put their chains
+// on different CPUs: an exclusive flock(2) on DIR/attsim-cpu-N.lock, held while this object (the
+// launcher) lives; the kernel drops it with the process however it ends, and children never
+// inherit it (close-on-exec, and the supervisor closes every descriptor before exec). A lock file
+// that cannot be opened at all (a read-only DIR) gives the claim without coordination.
+class CpuClaims {
+ public:
+  explicit CpuClaims(std::string dir);
+  ~CpuClaims();
+  CpuClaims(const CpuClaims&) = delete;
+  CpuClaims& operator=(const CpuClaims&) = delete;
+
+  // Claims `wanted` CPUs from the end of `allowed` backwards, skipping those another run holds.
+  void claimFromEnd(const std::vector<int>& allowed, std::size_t wanted);
+  bool claim(int cpu);                                    // true if this run now holds it
+  const std::vector<int>& held() const { return held_; }  // in the order claimed
+
+ private:
+  std::string dir_;
+  std::vector<int> held_;
+  std::vector<int> fds_;
+};
 
 // The calling thread's allowed CPUs (sched_getaffinity), ascending; empty if it cannot be read.
 std::vector<int> allowedCpus();

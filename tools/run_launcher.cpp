@@ -303,7 +303,7 @@ std::vector<Craft> resolveFleet(const Scenario& top) {
         top.sourceName() + ": fleet[" + std::to_string(i) + "] (" + craft.name + ") overrides";
     const YAML::Node overrides = fleet[i]["overrides"];
     if (overrides["run"].IsDefined() && overrides["run"].IsMap()) {
-      for (const char* key : {"duration", "clock", "lcm_url", "prefix"}) {
+      for (const char* key : {"duration", "clock", "lcm_url", "prefix", "cpu_affinity"}) {
         if (overrides["run"][key].IsDefined()) {
           throw ScenarioError(where + ": key 'run." + key +
                               "' is the whole run's: set it outside the fleet");
@@ -458,14 +458,18 @@ int runSimulation(const RunOptions& options) {
   std::vector<std::string> first_wave;                // everything but the dynamics
   std::vector<std::string> dynamics_keys;
   std::vector<std::string> craft_others;  // neither dynamics nor logger: stopped in between
-  // run.cpu_affinity (tools/cpu_layout.hpp): each spacecraft's control chain on one CPU, the
-  // rest off it.
+  // run.cpu_affinity (tools/cpu_layout.hpp): each spacecraft's control chain on one CPU that no
+  // other attsim run has claimed (held until this launcher exits), the rest off it.
   const std::string cpu_affinity = scenario.getString("run.cpu_affinity");
+  std::error_code tmp_ec;
+  CpuClaims cpu_claims(fs::temp_directory_path(tmp_ec).string());
   CpuLayout cpu_layout;
+  std::string cpu_note;  // why auto pinned less than it wanted
   if (parseCpuAffinity(cpu_affinity) == CpuAffinity::Auto) {
     std::vector<std::vector<std::string>> chains;
     std::vector<std::string> others;
     if (logger_process) others.push_back(kLoggerName);
+    std::size_t spacecraft = 0;
     for (const Craft& craft : crafts) {
       chains.emplace_back();
       for (const auto& process : craft.processes) {
@@ -476,8 +480,16 @@ int runSimulation(const RunOptions& options) {
           others.push_back(key);
         }
       }
+      if (!chains.back().empty()) ++spacecraft;
     }
-    cpu_layout = planCpuLayout(allowedCpus(), chains, others);
+    const std::vector<int> allowed = allowedCpus();
+    const std::size_t wanted = chainCpusWanted(allowed.size(), spacecraft);
+    cpu_claims.claimFromEnd(allowed, wanted);
+    cpu_layout = planCpuLayout(allowed, cpu_claims.held(), chains, others);
+    if (cpu_claims.held().size() < wanted) {
+      cpu_note = "other attsim runs hold " + std::to_string(wanted - cpu_claims.held().size()) +
+                 " of the " + std::to_string(wanted) + " chain CPUs wanted";
+    }
   }
   auto addProcess = [&](const std::string& key, const ResolvedProcess& process,
                         const fs::path& scenario_file, const fs::path& dir,
@@ -686,7 +698,11 @@ int runSimulation(const RunOptions& options) {
   say(progress, "run directory " + run_dir.string() + " (" + clock + ", " +
                     formatDouble(duration_s) + " s, LCM " + url +
                     (options.isolated ? ", isolated" : "") + crafts_text + ")");
-  if (!cpu_layout.description.empty()) say(progress, "CPUs: " + cpu_layout.description);
+  if (!cpu_layout.description.empty() || !cpu_note.empty()) {
+    say(progress,
+        "CPUs: " + (cpu_layout.description.empty() ? "not pinned" : cpu_layout.description) +
+            (cpu_note.empty() ? "" : " (" + cpu_note + ")"));
+  }
 
   // --spy: `attsim spy` (tools/view_commands.cpp) as a child on the run's URL and, being our
   // child, in its network namespace; its own supervisor, so its end never ends the run.
@@ -851,6 +867,7 @@ int runSimulation(const RunOptions& options) {
   affinity_json["mode"] = cpu_affinity;
   affinity_json["cpus"] = nlohmann::json::object();  // process key -> CPU list; {} = none pinned
   for (const auto& [key, cpus] : cpu_layout.cpus) affinity_json["cpus"][key] = cpuListText(cpus);
+  if (!cpu_note.empty()) affinity_json["note"] = cpu_note;
   int total_restarts = 0;
   nlohmann::json& processes_json = summary["processes"];
   processes_json = nlohmann::json::object();

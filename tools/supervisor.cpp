@@ -119,7 +119,7 @@ bool Supervisor::spawn(ProcessState& process, std::string* error) {
   for (int cpu : process.spec.cpus) {
     if (cpu >= 0 && cpu < CPU_SETSIZE) CPU_SET(cpu, &cpus);
   }
-  const bool set_cpus = !process.spec.cpus.empty();
+  const bool set_cpus = CPU_COUNT(&cpus) > 0;
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {

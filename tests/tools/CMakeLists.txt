@@ -28,6 +28,7 @@ endforeach()
 # run.cpu_affinity's plan (owner: perf): no processes, no LCM traffic.
 add_executable(cpu_layout_tests cpu_layout_test.cpp)
 target_link_libraries(cpu_layout_tests PRIVATE attsim_cpu_layout GTest::gtest_main attsim_warnings)
+target_include_directories(cpu_layout_tests PRIVATE ${PROJECT_SOURCE_DIR})  # tests/support
 gtest_discover_tests(cpu_layout_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60 LABELS tools)
 # attsim montecarlo (owner: montecarlo): in-process campaigns, no LCM traffic.
 add_executable(montecarlo_tests montecarlo_test.cpp)
@@ -86,7 +87,7 @@ attsim_add_netns_test(NAME RunCommand.LiveSlewCommandReachesAnIsolatedRunByItsRu
   TIMEOUT 120 LABELS tools)
 # attsim run --realtime-priority / --timer-slack-ns (owner: rt), run.cpu_affinity (owner: perf).
 add_executable(run_realtime_priority_tests run_realtime_priority_test.cpp)
-target_link_libraries(run_realtime_priority_tests PRIVATE GTest::gtest_main
+target_link_libraries(run_realtime_priority_tests PRIVATE GTest::gtest_main attsim_cpu_layout
   nlohmann_json::nlohmann_json attsim_warnings)
 target_include_directories(run_realtime_priority_tests PRIVATE ${PROJECT_SOURCE_DIR})  # tests/support
 target_compile_definitions(run_realtime_priority_tests PRIVATE
@@ -97,6 +98,7 @@ foreach(case
     RunRealtimePriority.RefusedForLockstepAndOutOfRangeBeforeAnythingStarts
     RunRealtimePriority.EveryThreadOfEveryProcessRunsAtSchedFifo
     RunCpuAffinity.AutoKeepsEachThreadOfTheChainOnOneCpuAndTheRestOffIt
+    RunCpuAffinity.AChainCpuAnotherRunHoldsIsLeftToIt
     RunCpuAffinity.NoneLeavesEveryThreadOnEveryCpuOfTheLauncher)
   attsim_add_netns_test(NAME ${case}
     COMMAND run_realtime_priority_tests --gtest_filter=${case}

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "tests/support/temp_dir.hpp"
+#include "tools/cpu_layout.hpp"
 
 namespace {
 
@@ -189,21 +190,6 @@ TEST(RunRealtimePriority, EveryThreadOfEveryProcessRunsAtSchedFifo) {
   fs::remove_all(dir.parent_path());
 }
 
-// This test's own CPUs, as the launcher it starts sees them: "0-1" style, and how many.
-std::string ownCpus(int* count) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  std::vector<int> cpus;
-  if (sched_getaffinity(0, sizeof set, &set) == 0) {
-    for (int cpu = 0; cpu < CPU_SETSIZE; ++cpu)
-      if (CPU_ISSET(cpu, &set)) cpus.push_back(cpu);
-  }
-  *count = static_cast<int>(cpus.size());
-  std::string text;
-  for (int cpu : cpus) text += (text.empty() ? "" : ",") + std::to_string(cpu);
-  return text;
-}
-
 // comm -> every Cpus_allowed_list its threads were seen with.
 std::map<std::string, std::set<std::string>> cpusByProcess(
     const std::map<std::string, ThreadSched>& threads) {
@@ -212,76 +198,104 @@ std::map<std::string, std::set<std::string>> cpusByProcess(
   return seen;
 }
 
-// The launcher on two CPUs only (taskset), whatever the machine has: the layout is then fixed.
-std::string onTwoCpus(int first, int second) {
-  return "taskset -c " + std::to_string(first) + "," + std::to_string(second) + " ";
+bool isChainComm(const std::string& comm) {
+  return comm == "attsim-dynamics" || comm == "attsim-gyro" || comm == "attsim-controll";
+}
+
+// A realtime run of 3 s on the first two CPUs of this test (taskset), whatever the machine has,
+// with its own TMPDIR so that its CPU claims meet only the ones a test makes there; every thread
+// sampled while it runs.
+struct AffinityRun {
+  int status = -1;
+  std::string output;
+  std::map<std::string, std::set<std::string>> cpus;  // comm -> Cpus_allowed_list seen
+  nlohmann::json summary;
+};
+AffinityRun runOnTwoCpus(const std::vector<int>& two, const fs::path& dir,
+                         const fs::path& claims_dir, const std::string& extra) {
+  AffinityRun run;
+  const std::string command = "TMPDIR=" + claims_dir.string() + " taskset -c " +
+                              attsim::tools::cpuListText(two) + " " + ATTSIM_BINARY +
+                              " run --clock realtime --duration 3 --progress plain --no-report " +
+                              extra + " --out " + dir.string();
+  run.cpus = cpusByProcess(runSampling(command, &run.output, &run.status));
+  run.summary = nlohmann::json::parse(readFile(dir / "summary.json"), nullptr, false);
+  return run;
+}
+
+// Chain processes on `chain`, the others on `rest`, every thread of each, in the processes and in
+// summary.json.
+void expectLayout(const AffinityRun& run, const std::string& chain, const std::string& rest) {
+  for (const std::string& comm : kProcessComms) {
+    ASSERT_EQ(run.cpus.count(comm), 1u) << comm << " not seen running";
+    EXPECT_EQ(run.cpus.at(comm), (std::set<std::string>{isChainComm(comm) ? chain : rest})) << comm;
+  }
+  EXPECT_EQ(run.summary["cpu_affinity"]["cpus"], (nlohmann::json{{"dynamics", chain},
+                                                                 {"gyro", chain},
+                                                                 {"controller", chain},
+                                                                 {"star_tracker", rest},
+                                                                 {"logger", rest}}));
+}
+
+std::vector<int> firstTwoCpus() {
+  std::vector<int> cpus = attsim::tools::allowedCpus();
+  if (cpus.size() > 2) cpus.resize(2);
+  return cpus;
 }
 
 TEST(RunCpuAffinity, AutoKeepsEachThreadOfTheChainOnOneCpuAndTheRestOffIt) {
-  int count = 0;
-  const std::string own = ownCpus(&count);
-  if (count < 2) GTEST_SKIP() << "one CPU (" << own << "): nothing to place";
-  int first = -1, second = -1;
-  std::sscanf(own.c_str(), "%d,%d", &first, &second);
+  const std::vector<int> two = firstTwoCpus();
+  if (two.size() < 2) GTEST_SKIP() << "one CPU: nothing to place";
   const fs::path dir = freshDir("affinity_auto");
-  std::string output;
-  int status = -1;
-  const auto threads = runSampling(onTwoCpus(first, second) + ATTSIM_BINARY +
-                                       " run --clock realtime --duration 3 --progress plain "
-                                       "--no-report --out " +
-                                       dir.string(),
-                                   &output, &status);
-  EXPECT_EQ(status, 0) << output;
-  const std::string chain_cpu = std::to_string(second), rest_cpu = std::to_string(first);
-  EXPECT_NE(output.find("CPUs: dynamics, gyro, controller on CPU " + chain_cpu +
-                        "; the others on CPU " + rest_cpu),
+  const AffinityRun run = runOnTwoCpus(two, dir, dir.parent_path(), "");
+  EXPECT_EQ(run.status, 0) << run.output;
+  const std::string chain = std::to_string(two[1]), rest = std::to_string(two[0]);
+  EXPECT_NE(run.output.find("CPUs: dynamics, gyro, controller on CPU " + chain +
+                            "; the others on CPU " + rest + "\n"),
             std::string::npos)
-      << output;
-  auto seen = cpusByProcess(threads);
-  for (const std::string& comm : kProcessComms) {
-    ASSERT_EQ(seen.count(comm), 1u) << comm << " not seen running";
-    const bool chain =
-        comm == "attsim-dynamics" || comm == "attsim-gyro" || comm == "attsim-controll";
-    // Every thread (main and LCM's receive thread) of each process: only its CPU.
-    EXPECT_EQ(seen[comm], (std::set<std::string>{chain ? chain_cpu : rest_cpu})) << comm;
-  }
-  const nlohmann::json affinity =
-      nlohmann::json::parse(readFile(dir / "summary.json"))["cpu_affinity"];
-  EXPECT_EQ(affinity, (nlohmann::json{{"mode", "auto"},
-                                      {"cpus",
-                                       {{"dynamics", chain_cpu},
-                                        {"gyro", chain_cpu},
-                                        {"controller", chain_cpu},
-                                        {"star_tracker", rest_cpu},
-                                        {"logger", rest_cpu}}}}));
+      << run.output;
+  expectLayout(run, chain, rest);
+  EXPECT_EQ(run.summary["cpu_affinity"]["mode"], "auto");
+  fs::remove_all(dir.parent_path());
+}
+
+TEST(RunCpuAffinity, AChainCpuAnotherRunHoldsIsLeftToIt) {
+  const std::vector<int> two = firstTwoCpus();
+  if (two.size() < 2) GTEST_SKIP() << "one CPU: nothing to place";
+  const fs::path dir = freshDir("affinity_claimed");
+  attsim::tools::CpuClaims other_run(dir.parent_path().string());
+  ASSERT_TRUE(other_run.claim(two[1]));
+  const AffinityRun run = runOnTwoCpus(two, dir, dir.parent_path(), "");
+  EXPECT_EQ(run.status, 0) << run.output;
+  expectLayout(run, std::to_string(two[0]), std::to_string(two[1]));
+  // Both CPUs held: nothing pinned, and the run says why.
+  ASSERT_TRUE(other_run.claim(two[0]));
+  const fs::path dir2 = dir.parent_path() / "run2";
+  const AffinityRun unpinned = runOnTwoCpus(two, dir2, dir.parent_path(), "");
+  EXPECT_EQ(unpinned.status, 0) << unpinned.output;
+  EXPECT_NE(unpinned.output.find(
+                "CPUs: not pinned (other attsim runs hold 1 of the 1 chain CPUs wanted)"),
+            std::string::npos)
+      << unpinned.output;
+  const std::string both = attsim::tools::cpuListText(two);
+  for (const auto& [comm, cpus] : unpinned.cpus)
+    EXPECT_EQ(cpus, std::set<std::string>{both}) << comm;
   fs::remove_all(dir.parent_path());
 }
 
 TEST(RunCpuAffinity, NoneLeavesEveryThreadOnEveryCpuOfTheLauncher) {
-  int count = 0;
-  const std::string own = ownCpus(&count);
-  if (count < 2) GTEST_SKIP() << "one CPU (" << own << "): nothing to place";
-  int first = -1, second = -1;
-  std::sscanf(own.c_str(), "%d,%d", &first, &second);
+  const std::vector<int> two = firstTwoCpus();
+  if (two.size() < 2) GTEST_SKIP() << "one CPU: nothing to place";
   const fs::path dir = freshDir("affinity_none");
-  std::string output;
-  int status = -1;
-  const auto threads = runSampling(onTwoCpus(first, second) + ATTSIM_BINARY +
-                                       " run --clock realtime --duration 3 --progress plain "
-                                       "--no-report --set run.cpu_affinity=none --out " +
-                                       dir.string(),
-                                   &output, &status);
-  EXPECT_EQ(status, 0) << output;
-  EXPECT_EQ(output.find("CPUs:"), std::string::npos) << output;
-  const std::string both = second == first + 1
-                               ? std::to_string(first) + "-" + std::to_string(second)
-                               : std::to_string(first) + "," + std::to_string(second);
-  auto seen = cpusByProcess(threads);
+  const AffinityRun run = runOnTwoCpus(two, dir, dir.parent_path(), "--set run.cpu_affinity=none");
+  EXPECT_EQ(run.status, 0) << run.output;
+  EXPECT_EQ(run.output.find("CPUs:"), std::string::npos) << run.output;
+  const std::string both = attsim::tools::cpuListText(two);
   for (const std::string& comm : kProcessComms) {
-    ASSERT_EQ(seen.count(comm), 1u) << comm << " not seen running";
-    EXPECT_EQ(seen[comm], (std::set<std::string>{both})) << comm;
+    ASSERT_EQ(run.cpus.count(comm), 1u) << comm << " not seen running";
+    EXPECT_EQ(run.cpus.at(comm), (std::set<std::string>{both})) << comm;
   }
-  EXPECT_EQ(nlohmann::json::parse(readFile(dir / "summary.json"))["cpu_affinity"],
+  EXPECT_EQ(run.summary["cpu_affinity"],
             (nlohmann::json{{"mode", "none"}, {"cpus", nlohmann::json::object()}}));
   fs::remove_all(dir.parent_path());
 }
