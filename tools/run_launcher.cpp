@@ -462,7 +462,8 @@ int runSimulation(const RunOptions& options) {
   // other attsim run has claimed (held until this launcher exits), the rest off it.
   const std::string cpu_affinity = scenario.getString("run.cpu_affinity");
   std::error_code tmp_ec;
-  CpuClaims cpu_claims(fs::temp_directory_path(tmp_ec).string());
+  const fs::path claims_dir = fs::temp_directory_path(tmp_ec);  // $TMPDIR, else /tmp
+  CpuClaims cpu_claims(tmp_ec || claims_dir.empty() ? "/tmp" : claims_dir.string());
   CpuLayout cpu_layout;
   std::string cpu_note;  // why auto pinned less than it wanted
   if (parseCpuAffinity(cpu_affinity) == CpuAffinity::Auto) {
